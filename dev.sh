@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Developer entry point: creates ./.venv from the project's own files, then runs a task.
+#   ./dev.sh fly    set up and fly the default mission, print its evaluation
+#   ./dev.sh test   set up and run the test suite (what CI runs)
+#   ./dev.sh lint   ruff check + format check
+set -euo pipefail
+cd "$(dirname "$0")"
+VENV=${TILTROTOR_VENV:-.venv}
+PY=${PYTHON:-python3}
+
+setup() {
+    if [ ! -x "$VENV/bin/python" ]; then
+        "$PY" -m venv "$VENV"
+        "$VENV/bin/python" -m pip install -q --upgrade pip
+    fi
+    # Non-editable on purpose: the ROS data files (ament index marker, lib/<pkg>/ executables)
+    # are installed only by a regular install.
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check ".[$1]"
+}
+
+task=${1:-help}
+shift || true
+case "$task" in
+    fly)
+        setup plot
+        "$VENV/bin/tiltrotor" sim --gait walk --period 1 --reference line --decoupler modified --duration 40 "$@"
+        ;;
+    test)
+        setup test
+        "$VENV/bin/python" -m ruff check .
+        "$VENV/bin/python" -m pytest "$@"
+        ;;
+    lint)
+        setup test
+        "$VENV/bin/python" -m ruff check .
+        "$VENV/bin/python" -m ruff format --check .
+        ;;
+    *)
+        sed -n '2,6p' "$0"
+        [ "$task" = help ] || exit 2
+        ;;
+esac

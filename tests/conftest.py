@@ -1,0 +1,22 @@
+"""Shared fixtures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiltrotor_ros.gaits import GaitTable
+
+
+@pytest.fixture
+def zero_gait_table() -> GaitTable:
+    """A gait that keeps every tilt at 0 (alpha = 0)."""
+    return GaitTable(
+        name="zero", label="Z", description="all tilts zero", source="test", interpolation="linear",
+        default_scale=1, phase=(0.0, 0.5), alpha_deg=((0.0,) * 4, (0.0,) * 4),
+    )  # fmt: skip
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20221)

@@ -1,0 +1,1 @@
+"""The ``tiltrotor`` command line."""

@@ -1,0 +1,41 @@
+"""``tiltrotor sim``: one run in-process."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..engine import simulate
+from ..gaits import GaitFileError
+from .common import CliError, add_run_flags, print_json, run_config_from_args
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    ap = sub.add_parser(
+        "sim",
+        help="fly one run in-process (no ROS)",
+        description="Fly one run in-process and print the paper's metric.",
+    )
+    add_run_flags(ap)
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = run_config_from_args(args)
+    try:
+        cfg.gait_table()
+    except GaitFileError as exc:
+        raise CliError(str(exc)) from None
+    result = simulate(cfg)
+    s = result.summary()
+    if args.json:
+        print_json(s)
+    else:
+        sup = s["sup_error_m"]
+        sup_txt = f"{sup:.4f} m" if sup is not None else "n/a (run shorter than the start time)"
+        print(
+            f"{s['gait']} (1/{s['scale']}, T={s['period_s']:g} s), {s['reference']}, {s['decoupler']} decoupler: "
+            f"sup e(t >= {s['sup_start_s']:g} s) = {sup_txt}; status {s['status']}; "
+            f"{s['steps']} steps in {s['wall_time_s']:.2f} s wall ({s['steps_per_s']:.0f} steps/s)"
+        )
+    return 0 if result.status != "diverged" else 1

@@ -1,0 +1,145 @@
+"""The in-process loop: the same core calls, in the same order, as the node graph makes.
+
+Per step k (stamp t_k = k dt): observe the plant, sample the gait and the reference at t_k,
+compute the controller's command, record, then integrate the plant to t_{k+1}.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.controller import NONFINITE, SINGULAR, STATUS_NAMES, control_step
+from ..core.metrics import position_error, rms_error, sup_error
+from ..core.plant import observe, plant_step
+from ..core.state import initial_state
+from ..core.timebase import stamp_of_step, time_of
+from .config import RunConfig
+
+DIVERGENCE_LIMIT_M = 1e4  # a run whose position leaves this box (or goes non-finite) diverged
+
+
+@dataclass
+class RunResult:
+    """Time histories (one row per stamp t_0 .. t_N; commands have N rows) and a summary."""
+
+    config: RunConfig
+    t: np.ndarray
+    position: np.ndarray  # [N+1, 3] m
+    orientation: np.ndarray  # [N+1, 4] (w, x, y, z)
+    velocity_body: np.ndarray  # [N+1, 3] m/s
+    rates_body: np.ndarray  # [N+1, 3] rad/s
+    rotor_speeds: np.ndarray  # [N+1, 4] rad/s
+    tilt: np.ndarray  # [N+1, 4] rad (applied at the start of each step)
+    ref_xy: np.ndarray  # [N+1, 2] m
+    rotor_cmd: np.ndarray  # [N, 4] rad/s
+    attitude_ref: np.ndarray  # [N, 3] rad
+    det_normalized: np.ndarray  # [N]
+    status_bits: np.ndarray  # [N] int
+    steps: int
+    status: str
+    wall_time_s: float
+    flags: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def sim_time_s(self) -> float:
+        return float(self.t[-1])
+
+    @property
+    def error(self) -> np.ndarray:
+        return position_error(
+            self.position[:, 0], self.position[:, 1], self.ref_xy[:, 0], self.ref_xy[:, 1]
+        )
+
+    def summary(self) -> dict[str, object]:
+        c = self.config
+        e = self.error
+        sup = sup_error(self.t, e, c.sup_start_s)
+        dets = np.abs(self.det_normalized[: self.steps])
+        return {
+            "gait": c.gait_table().name,
+            "period_s": c.period_s,
+            "scale": c.make_gait().scale,
+            "reference": c.reference,
+            "decoupler": c.controller.decoupler,
+            "duration_s": c.duration_s,
+            "sup_error_m": sup if math.isfinite(sup) else None,
+            "rms_error_m": rms_error(self.t, e, c.sup_start_s) if math.isfinite(sup) else None,
+            "sup_start_s": c.sup_start_s,
+            "final_error_m": float(e[-1]) if math.isfinite(float(e[-1])) else None,
+            "min_abs_det_normalized": float(dets.min()) if dets.size else None,
+            "steps": self.steps,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
+            "status": self.status,
+            "flags": self.flags,
+        }
+
+
+def simulate(cfg: RunConfig) -> RunResult:
+    """Fly one run in-process; returns the histories and the summary."""
+    gait = cfg.make_gait()
+    ref = cfg.make_reference()
+    p, ctl = cfg.vehicle, cfg.controller
+    n = cfg.steps
+    dt = cfg.dt_ns / 1e9
+    alpha0, _ = gait.sample(0.0)
+    x = initial_state(rotor_speed=cfg.initial_rotor_speed, tilt=alpha0)
+
+    t = np.empty(n + 1)
+    pos = np.empty((n + 1, 3))
+    quat = np.empty((n + 1, 4))
+    vbody = np.empty((n + 1, 3))
+    rates = np.empty((n + 1, 3))
+    rotors = np.empty((n + 1, 4))
+    tilt = np.empty((n + 1, 4))
+    ref_xy = np.empty((n + 1, 2))
+    cmd = np.empty((n, 4))
+    att = np.empty((n, 3))
+    detn = np.empty(n)
+    bits = np.zeros(n, dtype=np.int64)
+
+    status = "ok"
+    start = time.perf_counter()
+    k = 0
+    while True:
+        tk = time_of(stamp_of_step(k, cfg.dt_ns))
+        obs = observe(x)
+        alpha, alpha_dot = gait.sample(tk)
+        r = ref.sample(tk)
+        t[k] = tk
+        pos[k] = obs.position
+        quat[k] = obs.orientation
+        vbody[k] = obs.velocity_body
+        rates[k] = obs.rates_body
+        rotors[k] = obs.rotor_speeds
+        tilt[k] = alpha
+        ref_xy[k] = (r.x[0], r.y[0])
+        if not (np.all(np.isfinite(x)) and np.max(np.abs(x[0:3])) < DIVERGENCE_LIMIT_M):
+            status = "diverged"
+            break
+        if k == n:
+            break
+        out = control_step(obs, alpha, alpha_dot, r, ctl, p)
+        cmd[k] = out.rotor_cmd
+        att[k] = out.attitude_ref
+        detn[k] = out.det_normalized
+        bits[k] = out.status
+        x = plant_step(x, tk, out.rotor_cmd, alpha, alpha_dot, p, dt, cfg.integrator)
+        k += 1
+    wall = time.perf_counter() - start
+    m = k + 1  # rows recorded
+    flags = {name: int(np.count_nonzero(bits[:k] & bit)) for bit, name in STATUS_NAMES.items()}
+    if status == "ok" and (flags["singular"] or flags["nonfinite"]):
+        status = "singular" if flags["singular"] else "nonfinite"
+    _ = SINGULAR, NONFINITE
+    return RunResult(
+        config=cfg, t=t[:m], position=pos[:m], orientation=quat[:m], velocity_body=vbody[:m],
+        rates_body=rates[:m], rotor_speeds=rotors[:m], tilt=tilt[:m], ref_xy=ref_xy[:m],
+        rotor_cmd=cmd[:k], attitude_ref=att[:k], det_normalized=detn[:k], status_bits=bits[:k],
+        steps=k, status=status, wall_time_s=wall, flags=flags,
+    )  # fmt: skip
