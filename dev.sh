@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Developer entry point: creates ./.venv from the project's own files, then runs a task.
-#   ./dev.sh fly    set up and fly the default mission, print its evaluation
+#   ./dev.sh fly    set up and fly the default mission through the ROS 2 graph, record, evaluate
 #   ./dev.sh test   set up and run the test suite (what CI runs)
 #   ./dev.sh lint   ruff check + format check
 set -euo pipefail
@@ -22,11 +22,12 @@ task=${1:-help}
 shift || true
 case "$task" in
     fly)
-        setup plot
-        "$VENV/bin/tiltrotor" sim --gait walk --period 1 --reference line --decoupler modified --duration 40 "$@"
+        setup "ros,plot"
+        "$VENV/bin/tiltrotor" fly --gait walk --period 1 --reference line --decoupler modified \
+            --duration 30 --bag "bags/quickstart_$(date +%Y%m%d-%H%M%S)" "$@"
         ;;
     test)
-        setup test
+        setup "test,ros"
         "$VENV/bin/python" -m ruff check .
         "$VENV/bin/python" -m pytest "$@"
         ;;

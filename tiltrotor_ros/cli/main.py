@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .. import __version__
-from . import gait, sim
+from . import evaluate, fly, gait, sim
 from .common import EXIT_USAGE, CliError
 
 
@@ -24,6 +24,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sim.add_parser(sub)
     gait.add_parser(sub)
+    fly.add_parser(sub)
+    evaluate.add_parser(sub)
     return ap
 
 

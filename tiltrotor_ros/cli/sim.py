@@ -17,6 +17,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_run_flags(ap)
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument(
+        "--bag",
+        metavar="PATH",
+        help="also record the flight to this bag directory (same topics as fly)",
+    )
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     ap.set_defaults(func=run)
 
 
@@ -26,8 +32,19 @@ def run(args: argparse.Namespace) -> int:
         cfg.gait_table()
     except GaitFileError as exc:
         raise CliError(str(exc)) from None
-    result = simulate(cfg)
+    if args.bag:
+        from ..bag.engine_bag import simulate_to_bag
+        from ..bag.writer import BagExistsError
+
+        try:
+            result = simulate_to_bag(cfg, args.bag, overwrite=args.overwrite)
+        except BagExistsError as exc:
+            raise CliError(str(exc)) from None
+    else:
+        result = simulate(cfg)
     s = result.summary()
+    if args.bag:
+        s["bag"] = str(args.bag)
     if args.json:
         print_json(s)
     else:

@@ -53,6 +53,8 @@ class RunConfig:
             )
         if not (isinstance(self.dt_ns, int) and self.dt_ns > 0):
             raise ValueError(f"dt_ns must be a positive integer, got {self.dt_ns!r}")
+        if self.steps < 1:
+            raise ValueError(f"duration {self.duration_s!r} s is shorter than one step")
         if self.controller.dt * 1e9 != self.dt_ns and round(self.controller.dt * 1e9) != self.dt_ns:
             raise ValueError("controller.dt must equal dt_ns")
 

@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.controller import NONFINITE, SINGULAR, STATUS_NAMES, control_step
+from ..core.controller import STATUS_NAMES, ControlOutput, control_step
 from ..core.metrics import position_error, rms_error, sup_error
-from ..core.plant import observe, plant_step
+from ..core.plant import Observation, observe, plant_step
+from ..core.references import RefSample
 from ..core.state import initial_state
 from ..core.timebase import stamp_of_step, time_of
 from .config import RunConfig
@@ -24,17 +26,18 @@ DIVERGENCE_LIMIT_M = 1e4  # a run whose position leaves this box (or goes non-fi
 
 @dataclass
 class RunResult:
-    """Time histories (one row per stamp t_0 .. t_N; commands have N rows) and a summary."""
+    """Time histories, one row per stamp t_0 .. t_{N-1} (the state at each stamp and the command
+    computed there; the bag of a graph flight holds the same N rows), and a summary."""
 
     config: RunConfig
     t: np.ndarray
-    position: np.ndarray  # [N+1, 3] m
-    orientation: np.ndarray  # [N+1, 4] (w, x, y, z)
-    velocity_body: np.ndarray  # [N+1, 3] m/s
-    rates_body: np.ndarray  # [N+1, 3] rad/s
-    rotor_speeds: np.ndarray  # [N+1, 4] rad/s
-    tilt: np.ndarray  # [N+1, 4] rad (applied at the start of each step)
-    ref_xy: np.ndarray  # [N+1, 2] m
+    position: np.ndarray  # [N, 3] m
+    orientation: np.ndarray  # [N, 4] (w, x, y, z)
+    velocity_body: np.ndarray  # [N, 3] m/s
+    rates_body: np.ndarray  # [N, 3] rad/s
+    rotor_speeds: np.ndarray  # [N, 4] rad/s
+    tilt: np.ndarray  # [N, 4] rad (applied at the start of each step)
+    ref_xy: np.ndarray  # [N, 2] m
     rotor_cmd: np.ndarray  # [N, 4] rad/s
     attitude_ref: np.ndarray  # [N, 3] rad
     det_normalized: np.ndarray  # [N]
@@ -46,7 +49,7 @@ class RunResult:
 
     @property
     def sim_time_s(self) -> float:
-        return float(self.t[-1])
+        return self.steps * self.config.dt_ns / 1e9
 
     @property
     def error(self) -> np.ndarray:
@@ -80,24 +83,28 @@ class RunResult:
         }
 
 
-def simulate(cfg: RunConfig) -> RunResult:
-    """Fly one run in-process; returns the histories and the summary."""
+Sink = Callable[[int, Observation, tuple, tuple, RefSample, ControlOutput], None]
+
+
+def simulate(cfg: RunConfig, sink: Sink | None = None) -> RunResult:
+    """Fly one run in-process; returns the histories and the summary.
+
+    ``sink(stamp_ns, obs, alpha, alpha_dot, ref, out)`` is called once per step (the bag writer)."""
     gait = cfg.make_gait()
     ref = cfg.make_reference()
     p, ctl = cfg.vehicle, cfg.controller
     n = cfg.steps
     dt = cfg.dt_ns / 1e9
-    alpha0, _ = gait.sample(0.0)
-    x = initial_state(rotor_speed=cfg.initial_rotor_speed, tilt=alpha0)
+    x = initial_state(rotor_speed=cfg.initial_rotor_speed)
 
-    t = np.empty(n + 1)
-    pos = np.empty((n + 1, 3))
-    quat = np.empty((n + 1, 4))
-    vbody = np.empty((n + 1, 3))
-    rates = np.empty((n + 1, 3))
-    rotors = np.empty((n + 1, 4))
-    tilt = np.empty((n + 1, 4))
-    ref_xy = np.empty((n + 1, 2))
+    t = np.empty(n)
+    pos = np.empty((n, 3))
+    quat = np.empty((n, 4))
+    vbody = np.empty((n, 3))
+    rates = np.empty((n, 3))
+    rotors = np.empty((n, 4))
+    tilt = np.empty((n, 4))
+    ref_xy = np.empty((n, 2))
     cmd = np.empty((n, 4))
     att = np.empty((n, 3))
     detn = np.empty(n)
@@ -106,11 +113,13 @@ def simulate(cfg: RunConfig) -> RunResult:
     status = "ok"
     start = time.perf_counter()
     k = 0
-    while True:
-        tk = time_of(stamp_of_step(k, cfg.dt_ns))
+    for k in range(n):
+        stamp = stamp_of_step(k, cfg.dt_ns)
+        tk = time_of(stamp)
         obs = observe(x)
         alpha, alpha_dot = gait.sample(tk)
         r = ref.sample(tk)
+        out = control_step(obs, alpha, alpha_dot, r, ctl, p)
         t[k] = tk
         pos[k] = obs.position
         quat[k] = obs.orientation
@@ -119,27 +128,27 @@ def simulate(cfg: RunConfig) -> RunResult:
         rotors[k] = obs.rotor_speeds
         tilt[k] = alpha
         ref_xy[k] = (r.x[0], r.y[0])
-        if not (np.all(np.isfinite(x)) and np.max(np.abs(x[0:3])) < DIVERGENCE_LIMIT_M):
-            status = "diverged"
-            break
-        if k == n:
-            break
-        out = control_step(obs, alpha, alpha_dot, r, ctl, p)
         cmd[k] = out.rotor_cmd
         att[k] = out.attitude_ref
         detn[k] = out.det_normalized
         bits[k] = out.status
+        if sink is not None:
+            sink(stamp, obs, alpha, alpha_dot, r, out)
         x = plant_step(x, tk, out.rotor_cmd, alpha, alpha_dot, p, dt, cfg.integrator)
-        k += 1
+        if not (np.all(np.isfinite(x)) and np.max(np.abs(x[0:3])) < DIVERGENCE_LIMIT_M):
+            status = "diverged"
+            k += 1
+            break
+    else:
+        k = n
     wall = time.perf_counter() - start
-    m = k + 1  # rows recorded
+    m = k  # rows recorded (stamps t_0 .. t_{m-1})
     flags = {name: int(np.count_nonzero(bits[:k] & bit)) for bit, name in STATUS_NAMES.items()}
     if status == "ok" and (flags["singular"] or flags["nonfinite"]):
         status = "singular" if flags["singular"] else "nonfinite"
-    _ = SINGULAR, NONFINITE
     return RunResult(
         config=cfg, t=t[:m], position=pos[:m], orientation=quat[:m], velocity_body=vbody[:m],
         rates_body=rates[:m], rotor_speeds=rotors[:m], tilt=tilt[:m], ref_xy=ref_xy[:m],
-        rotor_cmd=cmd[:k], attitude_ref=att[:k], det_normalized=detn[:k], status_bits=bits[:k],
+        rotor_cmd=cmd[:m], attitude_ref=att[:m], det_normalized=detn[:m], status_bits=bits[:m],
         steps=k, status=status, wall_time_s=wall, flags=flags,
     )  # fmt: skip

@@ -1,0 +1,129 @@
+"""Topics, types, QoS, frames and field meaning. SI units throughout; stamps are simulated time.
+
+Frames: world ``world`` (ENU, z up); body ``base_link`` (FLU). Names are relative to the graph's
+namespace (default ``/tiltrotor``) except ``/clock``.
+
+Per step k (stamp t_k = k * step_ns), in lockstep:
+
+1. ``sim_node`` publishes ``/clock`` (t_k) and ``odom`` (state at t_k).
+2. ``gait_scheduler`` answers ``odom`` with ``tilt_setpoint`` (alpha(t_k), alpha-dot(t_k));
+   ``reference_generator`` answers with ``reference`` (reference at t_k).
+3. ``controller`` waits for ``odom``, ``tilt_setpoint`` and ``reference`` of t_k, publishes
+   ``rotor_cmd`` and ``controller_status`` stamped t_k.
+4. ``sim_node`` waits for ``rotor_cmd`` and ``tilt_setpoint`` of t_k, publishes ``rotor_state``
+   (what it applies over [t_k, t_k+1)) and integrates to t_{k+1}.
+
+Nothing is paced by the wall clock or by ``/clock``; each handoff is a reliable topic matched by
+stamp. A flight of N steps carries exactly N messages on every topic below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+DEFAULT_NAMESPACE = "/tiltrotor"
+WORLD_FRAME = "world"
+BODY_FRAME = "base_link"
+
+ROTOR_JOINTS = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
+TILT_JOINTS = ("tilt_1", "tilt_2", "tilt_3", "tilt_4")
+REFERENCE_AXES = ("x", "y", "z", "yaw")
+STATUS_FIELDS = (
+    "det",  # det Dbar (raw)
+    "det_normalized",  # det Dbar / prod(row norms), in [-1, 1]; |.| < threshold -> singular
+    "status_bits",  # controller status bit set (see tiltrotor_ros.core.controller), as float
+    "singular",  # 1.0 when the singularity guard was engaged this step
+    "phi_ref",  # attitude references [rad]
+    "theta_ref",
+    "psi_ref",
+    "z_ref",  # altitude reference [m]
+    "lateral_force_x",  # F_X, F_Y of the modified decoupler [N] (0 for conventional)
+    "lateral_force_y",
+    "accel_cmd_x",  # commanded world X'', Y'' of the outer loop [m/s^2]
+    "accel_cmd_y",
+)
+
+CLOCK = "/clock"
+ODOM = "odom"
+ROTOR_STATE = "rotor_state"
+TILT_SETPOINT = "tilt_setpoint"
+REFERENCE = "reference"
+ROTOR_CMD = "rotor_cmd"
+CONTROLLER_STATUS = "controller_status"
+
+
+@dataclass(frozen=True)
+class Qos:
+    """QoS of a contract topic (as offered by its publisher and requested by its readers)."""
+
+    reliability: str = "reliable"  # reliable | best_effort
+    history: str = "keep_all"  # keep_all | keep_last
+    depth: int = 1000  # used with keep_last
+    durability: str = "volatile"
+
+
+HANDSHAKE_QOS = Qos()
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the contract: name (relative unless absolute), type, who publishes, who
+    subscribes (node names), meaning."""
+
+    name: str
+    type: str
+    publisher: str
+    subscribers: tuple[str, ...]
+    meaning: str
+    qos: Qos = HANDSHAKE_QOS
+    handshake: bool = True
+
+
+TOPICS: tuple[Topic, ...] = (
+    Topic(CLOCK, "rosgraph_msgs/msg/Clock", "sim_node", (),
+          "simulated time t_k, once per step, before the step's odom"),
+    Topic(ODOM, "nav_msgs/msg/Odometry", "sim_node",
+          ("gait_scheduler", "reference_generator", "controller"),
+          "state at t_k: pose in 'world' (position [m], orientation body->world), twist in "
+          "'base_link' (body-frame linear velocity [m/s], body rates p, q, r [rad/s]); "
+          "covariances zero (exact simulation)"),
+    Topic(ROTOR_STATE, "sensor_msgs/msg/JointState", "sim_node", (),
+          "applied over [t_k, t_k+1): rotor_1..4 velocity = signed rotor speed at t_k [rad/s], "
+          "effort = rotor acceleration over the step [rad/s^2]; tilt_1..4 position = tilt [rad], "
+          "velocity = tilt rate [rad/s]"),
+    Topic(TILT_SETPOINT, "sensor_msgs/msg/JointState", "gait_scheduler", ("sim_node", "controller"),
+          "gait at t_k: tilt_1..4 position = alpha [rad], velocity = alpha-dot [rad/s]"),
+    Topic(REFERENCE, "trajectory_msgs/msg/JointTrajectory", "reference_generator", ("controller",),
+          "reference at t_k: joint_names x, y, z, yaw; one point with positions = value [m, rad], "
+          "velocities = first, accelerations = second and effort = third time derivative "
+          "(JointTrajectoryPoint has no jerk field; effort carries it); time_from_start 0"),
+    Topic(ROTOR_CMD, "sensor_msgs/msg/JointState", "controller", ("sim_node",),
+          "command for [t_k, t_k+1): rotor_1..4 velocity = commanded signed rotor speed [rad/s] "
+          "(reached at t_k+1), effort = U = rotor acceleration [rad/s^2]"),
+    Topic(CONTROLLER_STATUS, "sensor_msgs/msg/JointState", "controller", (),
+          "analysis vector at t_k, one 'joint' per field of STATUS_FIELDS, value in position"),
+)  # fmt: skip
+
+TOPIC_BY_NAME = {t.name: t for t in TOPICS}
+NODES = ("sim_node", "gait_scheduler", "reference_generator", "controller", "recorder")
+# What `tiltrotor eval` needs in a bag.
+REQUIRED_FOR_EVAL = (ODOM, REFERENCE)
+
+
+def resolve(name: str, namespace: str = DEFAULT_NAMESPACE) -> str:
+    """Absolute topic name of a contract topic inside ``namespace``."""
+    if name.startswith("/"):
+        return name
+    ns = namespace.rstrip("/")
+    return f"{ns}/{name}" if ns else f"/{name}"
+
+
+def qos_yaml(qos: Qos) -> str:
+    """The ``offered_qos_profiles`` string rosbag2 (v9) stores for a publisher with this QoS."""
+    inf = "    sec: 2147483647\n    nsec: 4294967295\n"
+    return (
+        f"- history: {qos.history}\n  depth: {qos.depth if qos.history == 'keep_last' else 0}\n"
+        f"  reliability: {qos.reliability}\n  durability: {qos.durability}\n"
+        f"  deadline:\n{inf}  lifespan:\n{inf}  liveliness: automatic\n"
+        f"  liveliness_lease_duration:\n{inf}  avoid_ros_namespace_conventions: false"
+    )

@@ -1,0 +1,160 @@
+"""The plant node (``ros2 run tiltrotor_ros sim_node``).
+
+It owns simulated time. For each step k it publishes ``/clock`` and ``odom`` at t_k, waits for
+the ``rotor_cmd`` and ``tilt_setpoint`` stamped t_k (nothing is paced by the wall clock), rejects
+malformed ones, publishes ``rotor_state`` and integrates with the core's ``plant_step``. A
+watchdog ends the flight with an error naming the silent topic when a step's message does not
+arrive within ``watchdog_timeout_s`` wall seconds. Progress lines ``progress <t> <T>`` go to
+stdout once per simulated second for the orchestrator.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from msgs_schema.cdr import CdrError
+from tiltrotor_ros.core.plant import PlantInputError, check_vector, observe, plant_step
+from tiltrotor_ros.core.state import ROTORS, initial_state
+from tiltrotor_ros.core.timebase import stamp_of_step, steps_for, time_of
+from tiltrotor_ros.nodes.common import (
+    EXIT_BAD_INPUT,
+    EXIT_OK,
+    EXIT_WATCHDOG,
+    NodeFailure,
+    contract_publisher,
+    contract_subscription,
+    declare_parameters,
+    run_node,
+    wait_acked,
+)
+from tiltrotor_ros.nodes.parameters import vehicle_from
+
+WAITED = (C.ROTOR_CMD, C.TILT_SETPOINT)
+
+
+class SimNode(Node):
+    def __init__(self) -> None:
+        super().__init__("sim_node")
+        p = declare_parameters(self, "sim_node")
+        self.p = p
+        self.vehicle = vehicle_from(p)
+        self.step_ns = int(p["step_ns"])
+        if self.step_ns <= 0 or not (float(p["duration_s"]) > 0):
+            raise NodeFailure("need step_ns > 0 and duration_s > 0", EXIT_BAD_INPUT)
+        self.steps = steps_for(float(p["duration_s"]), self.step_ns)
+        self.pub_clock = contract_publisher(self, C.CLOCK)
+        self.pub_odom = contract_publisher(self, C.ODOM)
+        self.pub_state = contract_publisher(self, C.ROTOR_STATE)
+        self.inbox: dict[str, dict[int, bytes]] = {t: {} for t in WAITED}
+        for topic in WAITED:
+            contract_subscription(
+                self, topic, lambda data, topic=topic: self.on_message(topic, data)
+            )
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        try:
+            stamp = M.stamp_of(data)
+        except CdrError as exc:
+            raise NodeFailure(f"rejected {topic}: {exc}", EXIT_BAD_INPUT) from None
+        self.inbox[topic][stamp] = data
+
+    # -- start-up ------------------------------------------------------------------------
+    def wait_for_peers(self) -> None:
+        """Wait until every contract link among the expected peers is matched."""
+        peers = {n.strip() for n in self.p["peers"].split(",") if n.strip()} | {"sim_node"}
+        record = "recorder" in peers
+        need = []
+        for t in C.TOPICS:
+            if t.name == C.CLOCK:
+                continue
+            subs = sum(1 for s in t.subscribers if s in peers) + (1 if record else 0)
+            pubs = 1 if t.publisher in peers else 0
+            need.append((t.name, pubs, subs))
+        deadline = time.monotonic() + float(self.p["startup_timeout_s"])
+        while True:
+            missing = [
+                f"{name} (publishers {self.count_publishers(name)}/{pubs}, "
+                f"subscribers {self.count_subscribers(name)}/{subs})"
+                for name, pubs, subs in need
+                if self.count_publishers(name) < pubs or self.count_subscribers(name) < subs
+            ]
+            if not missing:
+                break
+            if time.monotonic() > deadline:
+                raise NodeFailure("peers did not appear: " + "; ".join(missing), EXIT_WATCHDOG)
+            rclpy.spin_once(self, timeout_sec=0.05)
+        # Discovery is symmetric but not simultaneous: give the peers' side a moment to match.
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    # -- the lockstep loop ---------------------------------------------------------------
+    def wait_for(self, stamp: int) -> dict[str, bytes]:
+        timeout = float(self.p["watchdog_timeout_s"])
+        start = time.monotonic()
+        while True:
+            if all(stamp in self.inbox[t] for t in WAITED):
+                return {t: self.inbox[t].pop(stamp) for t in WAITED}
+            if time.monotonic() - start > timeout:
+                missing = [self.resolve_topic_name(t) for t in WAITED if stamp not in self.inbox[t]]
+                raise NodeFailure(
+                    f"watchdog: no {' and no '.join(missing)} for t = {time_of(stamp):.3f} s within {timeout:g} s",
+                    EXIT_WATCHDOG,
+                )
+            rclpy.spin_once(self, timeout_sec=min(0.1, timeout))
+
+    def fly(self) -> int:
+        self.wait_for_peers()
+        p = self.p
+        x = initial_state(rotor_speed=float(p["initial_rotor_speed"]))
+        dt = self.step_ns / 1e9
+        total = self.steps * dt
+        per_second = max(1, round(1.0 / dt))
+        self.get_logger().info(f"flying {self.steps} steps ({total:g} s simulated)")
+        print("started", flush=True)
+        for k in range(self.steps):
+            stamp = stamp_of_step(k, self.step_ns)
+            obs = observe(x)
+            self.pub_clock.publish(M.clock(stamp))
+            self.pub_odom.publish(
+                M.odom(stamp, obs.position, obs.orientation, obs.velocity_body, obs.rates_body)
+            )
+            got = self.wait_for(stamp)
+            try:
+                _, cmd, _ = M.decode_rotor_cmd(got[C.ROTOR_CMD])
+                _, alpha, rate = M.decode_tilt_setpoint(got[C.TILT_SETPOINT])
+                cmd = check_vector("rotor_cmd", cmd)
+                alpha = check_vector("tilt_setpoint position", alpha)
+                rate = check_vector("tilt_setpoint velocity", rate)
+            except (CdrError, PlantInputError) as exc:
+                raise NodeFailure(
+                    f"rejected command at t = {time_of(stamp):.3f} s: {exc}", EXIT_BAD_INPUT
+                ) from None
+            omega = x[ROTORS].tolist()
+            accel = [(c - o) / dt for c, o in zip(cmd, omega, strict=True)]
+            self.pub_state.publish(M.rotor_state(stamp, omega, accel, alpha, rate))
+            x = plant_step(x, time_of(stamp), cmd, alpha, rate, self.vehicle, dt, p["integrator"])
+            if not all(math.isfinite(v) for v in x.tolist()):
+                raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")
+            if (k + 1) % per_second == 0 or k + 1 == self.steps:
+                print(f"progress {(k + 1) * dt:.3f} {total:.3f}", flush=True)
+        self.get_logger().info("flight complete")
+        return EXIT_OK
+
+    def close(self) -> None:
+        wait_acked([self.pub_clock, self.pub_odom, self.pub_state])
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(SimNode, spin=lambda n: n.fly(), args=args if args is not None else sys.argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,155 @@
+"""Flights through the real node graph (short: a few simulated seconds each)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from tiltrotor_ros.bag.engine_bag import simulate_to_bag
+from tiltrotor_ros.bag.evaluate import evaluate
+from tiltrotor_ros.bag.reader import read_flight
+from tiltrotor_ros.engine import RunConfig
+from tiltrotor_ros.orchestrate.executables import EXECUTABLES, command
+
+pytestmark = pytest.mark.graph
+FLAGS = ["--gait", "trot", "--period", "1", "--reference", "line", "--decoupler", "modified"]
+
+
+def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tiltrotor_ros.cli.main", *args], capture_output=True,
+                          text=True, timeout=timeout)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("fly") / "trot5"
+    out = cli("fly", *FLAGS, "--duration", "5", "--sup-start", "2", "--bag", str(bag), "--json")
+    assert out.returncode == 0, out.stderr
+    return bag, json.loads(out.stdout)
+
+
+def test_fly_acceptance_5000_steps_one_message_per_step(flight):
+    bag, s = flight
+    assert s["status"] == "ok" and s["steps"] == 5000
+    assert s["rtf"] is not None and s["rtf"] > 0 and s["bag"] == str(bag)
+    assert all(code == 0 for code in s["exit_codes"].values())
+    counts: dict[str, int] = {}
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        reader = make_reader(f)
+        for _, channel, message in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            stamp = M.stamp_of(message.data)
+            assert message.log_time == stamp == message.publish_time
+    expected = {C.resolve(t.name) for t in C.TOPICS}
+    assert set(counts) == expected
+    assert all(n == 5000 for n in counts.values()), counts
+
+
+def test_graph_and_engine_give_the_same_flight(flight, tmp_path):
+    bag, s = flight
+    cfg = RunConfig(gait="trot", period_s=1.0, reference="line", duration_s=5.0, sup_start_s=2.0)
+    simulate_to_bag(cfg, tmp_path / "engine")
+    a, b = read_flight(bag), read_flight(tmp_path / "engine")
+    assert a.steps == b.steps == 5000
+    assert np.max(np.abs(a.position - b.position)) <= 1e-9
+    assert np.max(np.abs(a.orientation - b.orientation)) <= 1e-9
+    assert np.array_equal(a.rotor_cmd, b.rotor_cmd)
+    ev = cli("eval", str(bag), "--from", "2", "--json")
+    assert ev.returncode == 0, ev.stderr
+    sup = json.loads(ev.stdout)["sup_error_m"]
+    assert sup == s["sup_error_m"] == evaluate(b, 2.0)["sup_error_m"]
+    assert sup is not None and 0 < sup < 5
+
+
+def test_executables_resolve_through_the_ament_index_like_ros2_run():
+    ament_index_python = pytest.importorskip("ament_index_python")
+    os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join(
+        p for p in [os.environ.get("AMENT_PREFIX_PATH", ""), sys.prefix] if p
+    )
+    try:
+        prefix = Path(ament_index_python.get_package_prefix("tiltrotor_ros"))
+    except ament_index_python.PackageNotFoundError:
+        pytest.skip("tiltrotor_ros is not installed (editable installs lay no ament index marker)")
+    for exe in EXECUTABLES:
+        path = prefix / "lib" / "tiltrotor_ros" / exe
+        assert path.is_file() and os.access(path, os.X_OK), path
+        assert command(exe) == [str(path)]  # what `tiltrotor fly` starts
+    assert (prefix / "share" / "tiltrotor_ros" / "package.xml").is_file()
+
+
+def test_two_flights_at_once_on_different_domains_match_their_solo_twins(tmp_path):
+    runs = {
+        "a": (["--gait", "trot", "--reference", "line"], RunConfig(gait="trot", reference="line", duration_s=2.0)),
+        "b": (["--gait", "walk", "--reference", "circle", "--decoupler", "conventional"],
+              RunConfig(gait="walk", reference="circle", duration_s=2.0,
+                        controller=RunConfig().controller.__class__(decoupler="conventional"))),
+    }  # fmt: skip
+    procs = {
+        k: subprocess.Popen([sys.executable, "-m", "tiltrotor_ros.cli.main", "fly", *flags, "--duration", "2",
+                             "--bag", str(tmp_path / k), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for k, (flags, _) in runs.items()
+    }  # fmt: skip
+    outs = {k: p.communicate(timeout=300) for k, p in procs.items()}
+    domains = set()
+    for k, (_, cfg) in runs.items():
+        assert procs[k].returncode == 0, outs[k][1]
+        domains.add(json.loads(outs[k][0])["domain_id"])
+        simulate_to_bag(cfg, tmp_path / f"{k}_engine")
+        a, b = read_flight(tmp_path / k), read_flight(tmp_path / f"{k}_engine")
+        assert a.raw_odom == b.raw_odom  # bit-identical odometry
+    assert len(domains) == 2
+
+
+def test_sigint_to_fly_stops_every_child_and_keeps_a_readable_bag(tmp_path):
+    bag = tmp_path / "interrupted"
+    p = subprocess.Popen([sys.executable, "-m", "tiltrotor_ros.cli.main", "fly", *FLAGS, "--duration", "120",
+                          "--bag", str(bag), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list(bag.glob("*.mcap")):
+        time.sleep(0.2)
+    time.sleep(4.0)  # flying by now
+    children = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+    assert len(children) == 5, children
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    assert time.monotonic() - t0 < 8.0
+    assert p.returncode == 130, err
+    assert json.loads(out)["status"] == "interrupted"
+    for pid in children:
+        with pytest.raises(ProcessLookupError):
+            os.kill(int(pid), 0)
+    ev = cli("eval", str(bag), "--from", "0", "--json")
+    assert ev.returncode == 0, ev.stderr
+    assert json.loads(ev.stdout)["steps"] > 0
+
+
+def test_watchdog_names_the_silent_topics(start_node):
+    p = start_node("sim_node", peers="", duration_s=1.0, watchdog_timeout_s=1.0, startup_timeout_s=5.0)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 3
+    text = err.decode()
+    assert "watchdog" in text and "/tiltrotor/rotor_cmd" in text and "/tiltrotor/tilt_setpoint" in text
+
+
+def test_example_params_file_is_accepted(start_node):
+    example = Path(__file__).resolve().parents[2] / "config" / "example_params.yaml"
+    p = subprocess.Popen([*command("gait_scheduler"), "--ros-args", "-r", "__ns:=/tiltrotor", "--params-file", str(example)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    time.sleep(3.0)
+    assert p.poll() is None  # running with the shipped parameters
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=15)
+    assert p.returncode == 0, err
+    assert b"gait trot 1/1, period 1 s" in err

@@ -1,0 +1,93 @@
+"""``tiltrotor fly``: the same flight as ``sim``, through the ROS 2 node graph, recorded to a bag."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..gaits import GaitFileError
+from .common import CliError, add_run_flags, print_json, run_config_from_args
+
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    ap = sub.add_parser("fly", help="fly one run through the ROS 2 node graph, record and evaluate it",
+                        description="Start the five nodes as processes on a ROS domain of their own "
+                        "(localhost-only discovery), fly, stop everything in order, evaluate the bag.")  # fmt: skip
+    add_run_flags(ap)
+    ap.add_argument(
+        "--bag",
+        metavar="PATH",
+        help="bag directory to write (default bags/<gait>_<reference>_<decoupler>_<time>)",
+    )
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
+    ap.add_argument(
+        "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use (default: a free one)"
+    )
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.set_defaults(func=run)
+
+
+class _Progress:
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.last = -1.0
+
+    def __call__(self, t: float, total: float) -> None:
+        if self.tty:
+            width = 30
+            done = int(width * t / total) if total else width
+            sys.stderr.write(
+                f"\r[fly] {'#' * done}{'.' * (width - done)} {t:7.1f} / {total:.1f} s simulated"
+            )
+            sys.stderr.flush()
+        elif t - self.last >= max(1.0, total / 10) or t >= total:
+            self.last = t
+            print(f"[fly] {t:.1f} / {total:.1f} s simulated", file=sys.stderr, flush=True)
+
+    def end(self) -> None:
+        if self.tty:
+            sys.stderr.write("\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..orchestrate import FlightError, fly
+
+    cfg = run_config_from_args(args)
+    try:
+        table = cfg.gait_table()
+    except GaitFileError as exc:
+        raise CliError(str(exc)) from None
+    bag = (
+        Path(args.bag)
+        if args.bag
+        else Path("bags")
+        / f"{table.name}_{cfg.reference}_{cfg.controller.decoupler}_{time.strftime('%Y%m%d-%H%M%S')}"
+    )
+    progress = _Progress()
+    try:
+        result = fly(
+            cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite
+        )
+    except FlightError as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        progress.end()
+    s = result.summary()
+    if args.json:
+        print_json(s)
+    else:
+        ev = result.evaluation
+        sup = ev.get("sup_error_m")
+        print(f"{result.status}: {ev.get('steps', 0)} steps, sup e(t >= {cfg.sup_start_s:g} s) = "
+              f"{'n/a' if sup is None else f'{sup:.4f} m'}, real-time factor "
+              f"{'n/a' if result.rtf is None else f'{result.rtf:.2f}'}; bag {result.bag}")  # fmt: skip
+    if result.message and result.status != "ok":
+        print(f"tiltrotor fly: {result.status}: {result.message}", file=sys.stderr)
+    if result.status == "interrupted":
+        return EXIT_INTERRUPTED
+    return 0 if result.status == "ok" else EXIT_FAILED

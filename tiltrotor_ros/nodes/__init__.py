@@ -1,0 +1,1 @@
+"""rclpy nodes: thin wrappers that wire the contract's topics to the core's functions."""

@@ -1,0 +1,150 @@
+"""rclpy plumbing shared by the nodes: parameters with descriptors, contract QoS, main()."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from msgs_schema.contract import TOPIC_BY_NAME, Qos
+
+from .parameters import NODE_PARAMS
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_WATCHDOG = 3
+EXIT_BAD_INPUT = 2
+
+
+class NodeFailure(RuntimeError):
+    """A node stops the flight: message logged, process exits with ``code``."""
+
+    def __init__(self, message: str, code: int = EXIT_FAILURE) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def qos_profile(q: Qos) -> QoSProfile:
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE
+        if q.reliability == "reliable"
+        else ReliabilityPolicy.BEST_EFFORT,
+        history=HistoryPolicy.KEEP_ALL if q.history == "keep_all" else HistoryPolicy.KEEP_LAST,
+        depth=q.depth,
+        durability=DurabilityPolicy.VOLATILE
+        if q.durability == "volatile"
+        else DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def _ptype(v: Any) -> int:
+    if isinstance(v, bool):
+        return ParameterType.PARAMETER_BOOL
+    if isinstance(v, int):
+        return ParameterType.PARAMETER_INTEGER
+    if isinstance(v, float):
+        return ParameterType.PARAMETER_DOUBLE
+    if isinstance(v, str):
+        return ParameterType.PARAMETER_STRING
+    if isinstance(v, list) and v and isinstance(v[0], str):
+        return ParameterType.PARAMETER_STRING_ARRAY
+    if isinstance(v, list):
+        return ParameterType.PARAMETER_DOUBLE_ARRAY
+    raise TypeError(f"unsupported parameter default {v!r}")
+
+
+def declare_parameters(node: Node, node_kind: str) -> dict[str, Any]:
+    """Declare every parameter of ``node_kind`` with a descriptor; return their values."""
+    out = {}
+    for p in NODE_PARAMS[node_kind]:
+        desc = p.description + (f" (one of: {', '.join(p.choices)})" if p.choices else "")
+        d = ParameterDescriptor(description=desc, type=_ptype(p.default), read_only=True)
+        try:
+            node.declare_parameter(p.name, p.default, d)
+            v = node.get_parameter(p.name).value
+        except Exception as exc:  # type mismatch, uninitialized, ... from the params file
+            raise NodeFailure(f"parameter {p.name}: {type(exc).__name__}: {exc}", EXIT_BAD_INPUT) from None
+        if p.choices and v not in p.choices:
+            raise NodeFailure(
+                f"parameter {p.name}={v!r}: must be one of {', '.join(p.choices)}", EXIT_BAD_INPUT
+            )
+        out[p.name] = list(v) if isinstance(v, list | tuple) or hasattr(v, "tolist") else v
+    return out
+
+
+def ros_env_defaults() -> None:
+    """Never let discovery leave the machine, whatever the caller's shell says."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def run_node(
+    factory: Callable[[], Node],
+    spin: Callable[[Node], int] | None = None,
+    args: list[str] | None = None,
+) -> int:
+    """The canonical rclpy main: init, build, spin, clean shutdown on SIGINT; exit codes."""
+    ros_env_defaults()
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except Exception as exc:  # a malformed --params-file or --ros-args
+        msg = " ".join(str(exc).split())
+        print(f"[ERROR] cannot start: {type(exc).__name__}: {msg[:400]}", file=sys.stderr, flush=True)
+        return EXIT_BAD_INPUT
+    node = None
+    code = EXIT_OK
+    try:
+        node = factory()
+        code = spin(node) if spin else (rclpy.spin(node) or EXIT_OK)
+    except NodeFailure as exc:
+        if node is not None:
+            node.get_logger().error(str(exc))
+        else:
+            print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
+        code = exc.code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = EXIT_OK
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def msg_type(name: str) -> Any:
+    """The rclpy message class of a type name like ``nav_msgs/msg/Odometry``."""
+    import importlib
+
+    pkg, kind, cls = name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+
+
+def contract_publisher(node: Node, topic: str) -> Any:
+    """A publisher for a contract topic, with the contract's type and QoS (publish CDR bytes)."""
+    t = TOPIC_BY_NAME[topic]
+    return node.create_publisher(msg_type(t.type), topic, qos_profile(t.qos))
+
+
+def contract_subscription(node: Node, topic: str, callback: Callable[[bytes], None]) -> Any:
+    """A raw (serialized) subscription to a contract topic."""
+    t = TOPIC_BY_NAME[topic]
+    return node.create_subscription(msg_type(t.type), topic, callback, qos_profile(t.qos), raw=True)
+
+
+def wait_acked(publishers: list[Any], seconds: float = 2.0) -> None:
+    """Before exiting: let reliable readers (the recorder) acknowledge everything published."""
+    from rclpy.duration import Duration
+
+    for pub in publishers:
+        with contextlib.suppress(Exception):  # best effort at shutdown
+            pub.wait_for_all_acked(Duration(seconds=seconds))

@@ -1,0 +1,76 @@
+"""Recorder node: records every contract topic, serialized, into a rosbag2-layout MCAP bag.
+
+Raw subscriptions hand over the CDR bytes untouched; log time = publish time = the message's
+header stamp (``/clock``: its time). With ``expected_steps`` > 0 it finishes by itself once every
+handshake topic holds that many messages; on SIGINT or SIGTERM it finalizes what it has.
+"""
+
+from __future__ import annotations
+
+import signal
+
+import rclpy
+from rclpy.node import Node
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from msgs_schema.cdr import CdrError
+
+from ..bag.writer import BagExistsError, BagWriter
+from .common import EXIT_BAD_INPUT, NodeFailure, contract_subscription, declare_parameters, run_node
+
+
+class Recorder(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        p = declare_parameters(self, "recorder")
+        self.expected = int(p["expected_steps"])
+        meta = {"run_config": p["run_config"]} if p["run_config"] else {}
+        try:
+            self.bag = BagWriter.create(p["bag"], namespace=self.get_namespace(), chunk_size=int(p["chunk_size"]),
+                                        run_metadata=meta)  # fmt: skip
+        except (BagExistsError, OSError) as exc:
+            raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
+        self.done = False
+        for t in C.TOPICS:
+            topic = C.resolve(t.name, self.get_namespace())
+            contract_subscription(
+                self, t.name, lambda data, topic=topic: self.on_message(topic, data)
+            )
+        self.handshake = [C.resolve(t.name, self.get_namespace()) for t in C.TOPICS if t.handshake]
+        self.get_logger().info(f"recording {len(C.TOPICS)} topics to {self.bag.path}")
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        try:
+            stamp = M.stamp_of(data)
+        except CdrError:
+            self.get_logger().warning(f"dropped an undecodable message on {topic}")
+            return
+        self.bag.write(topic, stamp, bytes(data))
+        if self.expected and not self.done:
+            counts = self.bag.counts()
+            if all(counts[t] >= self.expected for t in self.handshake):
+                self.done = True
+
+    def close(self) -> None:
+        self.bag.close()
+        counts = self.bag.counts()
+        self.get_logger().info(f"bag closed: {sum(counts.values())} messages in {self.bag.path}")
+
+
+def _spin(node: Recorder) -> int:
+    def on_term(signum, frame):  # SIGTERM finalizes like SIGINT
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+    while rclpy.ok() and not node.done:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return 0
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(Recorder, spin=_spin, args=args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,7 @@
+"""Launch-free orchestration of the node graph: ``fly(config, bag)`` starts every node as a
+process on a ROS domain of its own, follows the flight, stops everything in order and evaluates
+the bag. ``tiltrotor fly`` is a thin CLI over it; see ``examples/fly_api.py``."""
+
+from .flight import FlightError, FlightResult, fly
+
+__all__ = ["FlightError", "FlightResult", "fly"]
