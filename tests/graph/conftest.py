@@ -69,7 +69,9 @@ def start_node(domain: int, tmp_path: Path) -> Iterator[Callable[..., subprocess
         f = tmp_path / f"{kind}.yaml"
         f.write_text(params_yaml({kind: values(kind, params)}, NS))
         argv = [*command(kind), "--ros-args", "-r", f"__ns:={NS}", "--params-file", str(f)]
-        p = subprocess.Popen(argv, env=child_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        p = subprocess.Popen(
+            argv, env=child_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        )
         procs.append(p)
         return p
 

@@ -21,6 +21,7 @@ from tiltrotor_ros.bag.evaluate import evaluate
 from tiltrotor_ros.bag.reader import read_flight
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.orchestrate.executables import EXECUTABLES, command
+from tiltrotor_ros.orchestrate.flight import child_env
 
 pytestmark = pytest.mark.graph
 FLAGS = ["--gait", "trot", "--period", "1", "--reference", "line", "--decoupler", "modified"]
@@ -29,6 +30,11 @@ FLAGS = ["--gait", "trot", "--period", "1", "--reference", "line", "--decoupler"
 def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "tiltrotor_ros.cli.main", *args], capture_output=True,
                           text=True, timeout=timeout)  # fmt: skip
+
+
+def popen_cli(*args: str) -> subprocess.Popen:
+    argv = [sys.executable, "-m", "tiltrotor_ros.cli.main", *args]
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 @pytest.fixture(scope="module")
@@ -96,10 +102,9 @@ def test_two_flights_at_once_on_different_domains_match_their_solo_twins(tmp_pat
                         controller=RunConfig().controller.__class__(decoupler="conventional"))),
     }  # fmt: skip
     procs = {
-        k: subprocess.Popen([sys.executable, "-m", "tiltrotor_ros.cli.main", "fly", *flags, "--duration", "2",
-                             "--bag", str(tmp_path / k), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        k: popen_cli("fly", *flags, "--duration", "2", "--bag", str(tmp_path / k), "--json")
         for k, (flags, _) in runs.items()
-    }  # fmt: skip
+    }
     outs = {k: p.communicate(timeout=300) for k, p in procs.items()}
     domains = set()
     for k, (_, cfg) in runs.items():
@@ -113,13 +118,14 @@ def test_two_flights_at_once_on_different_domains_match_their_solo_twins(tmp_pat
 
 def test_sigint_to_fly_stops_every_child_and_keeps_a_readable_bag(tmp_path):
     bag = tmp_path / "interrupted"
-    p = subprocess.Popen([sys.executable, "-m", "tiltrotor_ros.cli.main", "fly", *FLAGS, "--duration", "120",
-                          "--bag", str(bag), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    p = popen_cli("fly", *FLAGS, "--duration", "120", "--bag", str(bag), "--json")
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not list(bag.glob("*.mcap")):
         time.sleep(0.2)
     time.sleep(4.0)  # flying by now
-    children = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+    children = subprocess.run(
+        ["pgrep", "-P", str(p.pid)], capture_output=True, text=True
+    ).stdout.split()
     assert len(children) == 5, children
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
@@ -136,17 +142,30 @@ def test_sigint_to_fly_stops_every_child_and_keeps_a_readable_bag(tmp_path):
 
 
 def test_watchdog_names_the_silent_topics(start_node):
-    p = start_node("sim_node", peers="", duration_s=1.0, watchdog_timeout_s=1.0, startup_timeout_s=5.0)
+    p = start_node(
+        "sim_node", peers="", duration_s=1.0, watchdog_timeout_s=1.0, startup_timeout_s=5.0
+    )
     _, err = p.communicate(timeout=60)
     assert p.returncode == 3
     text = err.decode()
-    assert "watchdog" in text and "/tiltrotor/rotor_cmd" in text and "/tiltrotor/tilt_setpoint" in text
+    assert (
+        "watchdog" in text and "/tiltrotor/rotor_cmd" in text and "/tiltrotor/tilt_setpoint" in text
+    )
 
 
-def test_example_params_file_is_accepted(start_node):
+def test_example_params_file_is_accepted(domain):
     example = Path(__file__).resolve().parents[2] / "config" / "example_params.yaml"
-    p = subprocess.Popen([*command("gait_scheduler"), "--ros-args", "-r", "__ns:=/tiltrotor", "--params-file", str(example)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    argv = [
+        *command("gait_scheduler"),
+        "--ros-args",
+        "-r",
+        "__ns:=/tiltrotor",
+        "--params-file",
+        str(example),
+    ]
+    p = subprocess.Popen(
+        argv, env=child_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     time.sleep(3.0)
     assert p.poll() is None  # running with the shipped parameters
     p.send_signal(signal.SIGINT)

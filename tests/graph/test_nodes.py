@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 
 import pytest
-from tiltrotor_ros.nodes.common import contract_publisher as contract_pub
-from tiltrotor_ros.nodes.common import contract_subscription as contract_sub
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
@@ -17,6 +15,8 @@ from tiltrotor_ros.core.references import make_reference
 from tiltrotor_ros.core.state import initial_state
 from tiltrotor_ros.core.timebase import time_of
 from tiltrotor_ros.gaits import Gait, load_gait
+from tiltrotor_ros.nodes.common import contract_publisher as contract_pub
+from tiltrotor_ros.nodes.common import contract_subscription as contract_sub
 from tiltrotor_ros.nodes.convert import observation_from_odom, reference_axes
 
 pytestmark = pytest.mark.graph
@@ -127,7 +127,12 @@ def test_sim_node_steps_the_core_plant(peer, start_node):
     x = initial_state()
     for k in range(3):
         o = observe(x)
-        assert M.decode_odom(odoms[k])[1:] == (o.position, o.orientation, o.velocity_body, o.rates_body)
+        assert M.decode_odom(odoms[k])[1:] == (
+            o.position,
+            o.orientation,
+            o.velocity_body,
+            o.rates_body,
+        )
         st, w, a, ad = M.decode_rotor_state(states[k])
         assert st == k * 1_000_000 and w == o.rotor_speeds and a == alpha and ad == rate
         x = plant_step(x, k * 1e-3, cmd, alpha, rate, vp)

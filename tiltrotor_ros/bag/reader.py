@@ -44,6 +44,8 @@ class Flight:
     tilt: np.ndarray
     tilt_rate: np.ndarray
     rotor_cmd: np.ndarray
+    tilt_setpoint: np.ndarray  # from tilt_setpoint [N, 4] rad
+    tilt_setpoint_rate: np.ndarray  # [N, 4] rad/s
     status: dict[str, np.ndarray] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     raw_odom: list[bytes] = field(default_factory=list, repr=False)
@@ -150,6 +152,11 @@ def read_flight(path: str | Path) -> Flight:
             if s in index:
                 i = index[s]
                 rs[i], tilt[i], trate[i] = w, a, ad
+        tsp, tsr = np.full((n, 4), np.nan), np.full((n, 4), np.nan)
+        for _, d in messages(C.TILT_SETPOINT):
+            s, a, ad = M.decode_tilt_setpoint(d)
+            if s in index:
+                tsp[index[s]], tsr[index[s]] = a, ad
         cmd = np.full((n, 4), np.nan)
         for _, d in messages(C.ROTOR_CMD):
             s, w, _ = M.decode_rotor_cmd(d)
@@ -167,6 +174,7 @@ def read_flight(path: str | Path) -> Flight:
         path=file, truncated=state["truncated"], counts=counts, t=stamps / 1e9,
         position=np.array([r[1] for r in odom]), orientation=np.array([r[2] for r in odom]),
         velocity_body=np.array([r[3] for r in odom]), rates_body=np.array([r[4] for r in odom]),
-        reference=ref, rotor_speed=rs, tilt=tilt, tilt_rate=trate, rotor_cmd=cmd, status=status,
+        reference=ref, rotor_speed=rs, tilt=tilt, tilt_rate=trate, rotor_cmd=cmd, tilt_setpoint=tsp,
+        tilt_setpoint_rate=tsr, status=status,
         metadata=metadata, raw_odom=[r[5] for r in odom],
     )  # fmt: skip

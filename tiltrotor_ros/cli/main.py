@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .. import __version__
-from . import evaluate, fly, gait, sim
+from . import evaluate, fly, gait, replay, sim
 from .common import EXIT_USAGE, CliError
 
 
@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_parser(sub)
     fly.add_parser(sub)
     evaluate.add_parser(sub)
+    replay.add_parser(sub)
     return ap
 
 

@@ -73,3 +73,31 @@ class RunConfig:
 
     def make_reference(self) -> Reference:
         return make_reference(self.reference)
+
+
+def run_config_from_dict(d: dict) -> RunConfig:
+    """Rebuild a RunConfig from ``dataclasses.asdict`` output (e.g. a bag's ``run_config``);
+    unknown keys are ignored."""
+    from ..core.controller import PositionGains
+    from ..core.gains import GainTable
+
+    c = dict(d.get("controller", {}))
+    if "gains" in c:
+        c["gains"] = GainTable(**{k: tuple(v) for k, v in c["gains"].items()})
+    if "position" in c:
+        c["position"] = PositionGains(**c["position"])
+    ctl_fields = set(ControllerConfig.__dataclass_fields__)
+    v = dict(d.get("vehicle", {}))
+    if "inertia" in v:
+        v["inertia"] = tuple(v["inertia"])
+    veh_fields = set(VehicleParams.__dataclass_fields__)
+    top = {
+        k: val
+        for k, val in d.items()
+        if k in RunConfig.__dataclass_fields__ and k not in ("controller", "vehicle")
+    }
+    return RunConfig(
+        **top,
+        controller=ControllerConfig(**{k: val for k, val in c.items() if k in ctl_fields}),
+        vehicle=VehicleParams(**{k: val for k, val in v.items() if k in veh_fields}),
+    )

@@ -71,7 +71,9 @@ def declare_parameters(node: Node, node_kind: str) -> dict[str, Any]:
             node.declare_parameter(p.name, p.default, d)
             v = node.get_parameter(p.name).value
         except Exception as exc:  # type mismatch, uninitialized, ... from the params file
-            raise NodeFailure(f"parameter {p.name}: {type(exc).__name__}: {exc}", EXIT_BAD_INPUT) from None
+            raise NodeFailure(
+                f"parameter {p.name}: {type(exc).__name__}: {exc}", EXIT_BAD_INPUT
+            ) from None
         if p.choices and v not in p.choices:
             raise NodeFailure(
                 f"parameter {p.name}={v!r}: must be one of {', '.join(p.choices)}", EXIT_BAD_INPUT
@@ -96,7 +98,9 @@ def run_node(
         rclpy.init(args=args if args is not None else sys.argv)
     except Exception as exc:  # a malformed --params-file or --ros-args
         msg = " ".join(str(exc).split())
-        print(f"[ERROR] cannot start: {type(exc).__name__}: {msg[:400]}", file=sys.stderr, flush=True)
+        print(
+            f"[ERROR] cannot start: {type(exc).__name__}: {msg[:400]}", file=sys.stderr, flush=True
+        )
         return EXIT_BAD_INPUT
     node = None
     code = EXIT_OK

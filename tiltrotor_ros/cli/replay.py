@@ -1,0 +1,68 @@
+"""``tiltrotor replay``: republish a bag for live tools, or check the controller against it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..bag.reader import BagError
+from .common import CliError, positive_float, print_json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    ap = sub.add_parser(
+        "replay", help="republish a bag with /clock, or --check the controller against it"
+    )
+    ap.add_argument("bag", help="bag directory or .mcap file")
+    ap.add_argument(
+        "--rate", type=positive_float, default=1.0, help="playback speed (x real time, default 1)"
+    )
+    ap.add_argument("--domain-id", type=int, default=None,
+                    help="ROS_DOMAIN_ID to publish on (default: a free one, printed)")  # fmt: skip
+    ap.add_argument("--check", action="store_true",
+                    help="no ROS: recompute the commands from the recorded inputs and compare")  # fmt: skip
+    ap.add_argument("--json", action="store_true")
+    ap.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.check:
+        from ..bag.replay import replay_controller
+
+        try:
+            r = replay_controller(args.bag)
+        except BagError as exc:
+            raise CliError(str(exc)) from None
+        s = {"bag": args.bag, "steps": r.steps, "mismatches": r.mismatches, "max_abs_diff": r.max_abs_diff,
+             "exact": r.exact}  # fmt: skip
+        if args.json:
+            print_json(s)
+        else:
+            verdict = (
+                "reproduced exactly"
+                if r.exact
+                else f"{r.mismatches} steps differ (max {r.max_abs_diff:g} rad/s)"
+            )
+            print(f"{args.bag}: controller replay over {r.steps} steps: {verdict}")
+        return 0 if r.exact else 1
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        raise CliError("replay needs ROS 2 (rclpy): pip install 'tiltrotor_ros[ros]'") from None
+    from ..nodes.player import play
+    from ..orchestrate.domains import DomainLease
+
+    try:
+        with DomainLease(args.domain_id) as lease:
+            print(
+                f"replaying {args.bag} at {args.rate:g}x on ROS_DOMAIN_ID={lease.id} (localhost only)",
+                file=sys.stderr,
+            )
+            n = play(args.bag, args.rate, lease.id)
+    except (BagError, RuntimeError) as exc:
+        raise CliError(str(exc)) from None
+    if args.json:
+        print_json({"bag": args.bag, "published": n})
+    else:
+        print(f"published {n} messages")
+    return 0
