@@ -14,7 +14,6 @@ import math
 import sys
 import time
 
-import rclpy
 from rclpy.node import Node
 
 from msgs_schema import contract as C
@@ -89,11 +88,11 @@ class SimNode(Node):
                 break
             if time.monotonic() > deadline:
                 raise NodeFailure("peers did not appear: " + "; ".join(missing), EXIT_WATCHDOG)
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.executor.spin_once(timeout_sec=0.05)
         # Discovery is symmetric but not simultaneous: give the peers' side a moment to match.
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.executor.spin_once(timeout_sec=0.05)
 
     # -- the lockstep loop ---------------------------------------------------------------
     def wait_for(self, stamp: int) -> dict[str, bytes]:
@@ -108,7 +107,7 @@ class SimNode(Node):
                     f"watchdog: no {' and no '.join(missing)} for t = {time_of(stamp):.3f} s within {timeout:g} s",
                     EXIT_WATCHDOG,
                 )
-            rclpy.spin_once(self, timeout_sec=min(0.1, timeout))
+            self.executor.spin_once(timeout_sec=min(0.1, timeout))
 
     def fly(self) -> int:
         self.wait_for_peers()

@@ -80,7 +80,9 @@ def test_same_run_twice_is_bit_identical():
 
 def test_metric_window_and_steps():
     r = simulate(RunConfig(duration_s=1.0, sup_start_s=0.5))
-    assert r.steps == 1000 and len(r.t) == 1001 and r.t[-1] == pytest.approx(1.0)
+    # N steps: the state and command at stamps t_0 .. t_{N-1}, as the graph's bag holds them.
+    assert r.steps == 1000 and len(r.t) == 1000 and r.t[-1] == pytest.approx(0.999)
+    assert r.sim_time_s == pytest.approx(1.0)
     e = r.error
     assert r.summary()["sup_error_m"] == pytest.approx(float(np.max(e[r.t >= 0.5 - 1e-12])))
 

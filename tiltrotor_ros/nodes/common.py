@@ -87,6 +87,25 @@ def ros_env_defaults() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
+EXECUTORS = ("events", "single")
+
+
+def make_executor(kind: str | None = None) -> Any:
+    """The executor the nodes spin: the SingleThreadedExecutor (default) or rclpy's experimental
+    EventsExecutor (``TILTROTOR_EXECUTOR=events``; here it left raw subscriptions unserved)."""
+    kind = kind or os.environ.get("TILTROTOR_EXECUTOR", "single")
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor()
+        except ImportError:
+            pass
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
 def run_node(
     factory: Callable[[], Node],
     spin: Callable[[Node], int] | None = None,
@@ -106,7 +125,9 @@ def run_node(
     code = EXIT_OK
     try:
         node = factory()
-        code = spin(node) if spin else (rclpy.spin(node) or EXIT_OK)
+        executor = make_executor()
+        executor.add_node(node)
+        code = spin(node) if spin else (executor.spin() or EXIT_OK)
     except NodeFailure as exc:
         if node is not None:
             node.get_logger().error(str(exc))

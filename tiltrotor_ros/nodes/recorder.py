@@ -64,7 +64,7 @@ def _spin(node: Recorder) -> int:
 
     signal.signal(signal.SIGTERM, on_term)
     while rclpy.ok() and not node.done:
-        rclpy.spin_once(node, timeout_sec=0.1)
+        node.executor.spin_once(timeout_sec=0.1)
     return 0
 
 
