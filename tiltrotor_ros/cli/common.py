@@ -126,6 +126,12 @@ def add_run_flags(ap: argparse.ArgumentParser) -> None:
         help="bs3 (the paper's ode3, default) or rk4",
     )
     c.add_argument(
+        "--backend",
+        choices=("auto", "python", "numba"),
+        default="auto",
+        help="in-process engine: compiled kernel (numba) or the core step by step (same numbers)",
+    )
+    c.add_argument(
         "--sup-start",
         type=finite_float,
         default=20.0,

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         except BagExistsError as exc:
             raise CliError(str(exc)) from None
     else:
-        result = simulate(cfg)
+        result = simulate(cfg, backend=args.backend)
     s = result.summary()
     if args.bag:
         s["bag"] = str(args.bag)

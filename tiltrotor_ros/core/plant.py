@@ -96,6 +96,8 @@ def plant_step(
     u[0:4] = [(c - o) / dt for c, o in zip(cmd, x0[ROTORS].tolist(), strict=True)]
     u[4:8] = alpha_dot
     x1 = get_integrator(integrator)(derivative, t, x0, u, dt, p)
-    x1[QUAT] /= math.sqrt(float(x1[QUAT] @ x1[QUAT]))
+    qw, qx, qy, qz = x1[QUAT].tolist()
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # scalar, fixed order: reproducible
+    x1[QUAT] = (qw / n, qx / n, qy / n, qz / n)
     x1[ROTORS] = cmd
     return x1

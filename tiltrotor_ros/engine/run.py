@@ -86,10 +86,56 @@ class RunResult:
 Sink = Callable[[int, Observation, tuple, tuple, RefSample, ControlOutput], None]
 
 
-def simulate(cfg: RunConfig, sink: Sink | None = None) -> RunResult:
+BACKENDS = ("auto", "python", "numba")
+
+
+def simulate(cfg: RunConfig, sink: Sink | None = None, backend: str = "auto") -> RunResult:
     """Fly one run in-process; returns the histories and the summary.
 
-    ``sink(stamp_ns, obs, alpha, alpha_dot, ref, out)`` is called once per step (the bag writer)."""
+    ``sink(stamp_ns, obs, alpha, alpha_dot, ref, out)`` is called once per step (the bag writer).
+    ``backend``: ``python`` runs the core's functions step by step (what the nodes run);
+    ``numba`` runs the compiled transcription of the same loop (same numbers, bit for bit);
+    ``auto`` takes numba when it is installed and no sink is given."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    from . import fast
+
+    if backend == "numba" or (backend == "auto" and sink is None and fast.available()):
+        if sink is not None:
+            raise ValueError("the numba backend takes no per-step sink; use backend='python'")
+        if not fast.available():
+            raise ValueError("the numba backend needs numba: pip install numba")
+        return _simulate_kernel(cfg)
+    return _simulate_python(cfg, sink)
+
+
+def _simulate_kernel(cfg: RunConfig) -> RunResult:
+    from .fast import run_kernel, warm_up
+
+    warm_up(cfg, DIVERGENCE_LIMIT_M)
+    start = time.perf_counter()
+    rows, diverged, out = run_kernel(cfg, DIVERGENCE_LIMIT_M)
+    wall = time.perf_counter() - start
+    t, pos, quat, vbody, rates, rotors, tilt, ref_xy, cmd, att, detn, bits = (a[:rows] for a in out)
+    return _result(cfg, t, pos, quat, vbody, rates, rotors, tilt, ref_xy, cmd, att, detn, bits,
+                   "diverged" if diverged else "ok", wall)  # fmt: skip
+
+
+def _result(
+    cfg, t, pos, quat, vbody, rates, rotors, tilt, ref_xy, cmd, att, detn, bits, status, wall
+) -> RunResult:
+    m = len(t)
+    flags = {name: int(np.count_nonzero(bits & bit)) for bit, name in STATUS_NAMES.items()}
+    if status == "ok" and (flags["singular"] or flags["nonfinite"]):
+        status = "singular" if flags["singular"] else "nonfinite"
+    return RunResult(
+        config=cfg, t=t, position=pos, orientation=quat, velocity_body=vbody, rates_body=rates,
+        rotor_speeds=rotors, tilt=tilt, ref_xy=ref_xy, rotor_cmd=cmd, attitude_ref=att,
+        det_normalized=detn, status_bits=bits, steps=m, status=status, wall_time_s=wall, flags=flags,
+    )  # fmt: skip
+
+
+def _simulate_python(cfg: RunConfig, sink: Sink | None) -> RunResult:
     gait = cfg.make_gait()
     ref = cfg.make_reference()
     p, ctl = cfg.vehicle, cfg.controller
@@ -143,12 +189,5 @@ def simulate(cfg: RunConfig, sink: Sink | None = None) -> RunResult:
         k = n
     wall = time.perf_counter() - start
     m = k  # rows recorded (stamps t_0 .. t_{m-1})
-    flags = {name: int(np.count_nonzero(bits[:k] & bit)) for bit, name in STATUS_NAMES.items()}
-    if status == "ok" and (flags["singular"] or flags["nonfinite"]):
-        status = "singular" if flags["singular"] else "nonfinite"
-    return RunResult(
-        config=cfg, t=t[:m], position=pos[:m], orientation=quat[:m], velocity_body=vbody[:m],
-        rates_body=rates[:m], rotor_speeds=rotors[:m], tilt=tilt[:m], ref_xy=ref_xy[:m],
-        rotor_cmd=cmd[:m], attitude_ref=att[:m], det_normalized=detn[:m], status_bits=bits[:m],
-        steps=k, status=status, wall_time_s=wall, flags=flags,
-    )  # fmt: skip
+    return _result(cfg, t[:m], pos[:m], quat[:m], vbody[:m], rates[:m], rotors[:m], tilt[:m], ref_xy[:m],
+                   cmd[:m], att[:m], detn[:m], bits[:m], status, wall)  # fmt: skip
