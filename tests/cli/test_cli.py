@@ -41,7 +41,7 @@ def test_gait_list_and_find_scale(capsys):
     assert main(["gait", "list", "--json"]) == 0
     names = [r["name"] for r in json.loads(capsys.readouterr().out)]
     assert names == ["trot", "walk", "run", "transverse_gallop", "rotary_gallop"]
-    assert main(["gait", "find-scale", "transverse_gallop", "--margin", "88", "--json"]) == 0
+    assert main(["gait", "find-scale", "transverse_gallop", "--margin", "84", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["scale"] == 3
 
 

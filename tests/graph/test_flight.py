@@ -172,3 +172,14 @@ def test_example_params_file_is_accepted(domain):
     _, err = p.communicate(timeout=15)
     assert p.returncode == 0, err
     assert b"gait trot 1/1, period 1 s" in err
+
+
+def test_grid_ros_engine_gives_the_in_process_numbers(tmp_path):
+    args = ["--gaits", "walk", "--periods", "1", "--references", "line", "--decouplers", "modified",
+            "--duration", "2", "--sup-start", "1", "--json", "--no-figures"]  # fmt: skip
+    a = cli("grid", "--out", str(tmp_path / "ros"), "--engine", "ros", *args)
+    b = cli("grid", "--out", str(tmp_path / "inproc"), *args)
+    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
+    ra, rb = json.loads(a.stdout)[0], json.loads(b.stdout)[0]
+    assert ra["status"] == "ok" and ra["steps"] == rb["steps"] == 2000
+    assert ra["sup_error_m"] == rb["sup_error_m"]

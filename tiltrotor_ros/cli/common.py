@@ -117,7 +117,10 @@ def add_run_flags(ap: argparse.ArgumentParser) -> None:
         help="feed-forward of the attitude references' rate",
     )
     c.add_argument(
-        "--tilt-rate-ff", action="store_true", help="add the alpha-dot terms eq. (8) drops to Ma"
+        "--tilt-rate-ff",
+        action=argparse.BooleanOptionalAction,
+        default=ControllerConfig.tilt_rate_ff,
+        help="add the alpha-dot terms eq. (8) drops to Ma (default on; --no-tilt-rate-ff: the paper's model)",
     )
     c.add_argument(
         "--integrator",

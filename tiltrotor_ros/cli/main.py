@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .. import __version__
-from . import evaluate, fly, gait, replay, sim
+from . import evaluate, fly, gait, grid, replay, sim
 from .common import EXIT_USAGE, CliError
 
 
@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_parser(sub)
     evaluate.add_parser(sub)
     replay.add_parser(sub)
+    grid.add_parser(sub)
     return ap
 
 

@@ -69,10 +69,11 @@ def status_names(bits: int) -> list[str]:
 
 @dataclass(frozen=True)
 class PositionGains:
-    """Outer-loop gains **[assumption]**: k_p [1/s^2], k_d [1/s] on X and Y."""
+    """Outer-loop gains **[assumption, calibrated]**: k_p [1/s^2], k_d [1/s] on X and Y. The
+    defaults put the walk (1/3, T = 1 s, line) at the paper's 2.47 m / 0.19 m (README)."""
 
-    kp: float = 1.0
-    kd: float = 2.0
+    kp: float = 0.25
+    kd: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -84,8 +85,9 @@ class ControllerConfig:
     position: outer-loop gains. attitude_ff: ``rate`` feeds the first time derivative of
     (phi_r, theta_r) forward (computed from the model's acceleration and alpha-dot), ``none``
     treats the attitude references as constants. tilt_rate_ff: add the alpha-dot terms that
-    eq. (8) drops (d/dt of I_B^-1 tau(alpha) w and e3^T R F(alpha) w / m through alpha) to Ma;
-    False is the paper's model. max_tilt_ref_rad: clip of |phi_r|, |theta_r|.
+    eq. (8) drops (d/dt of I_B^-1 tau(alpha) w and e3^T R F(alpha) w / m through alpha) to Ma
+    (default True, a deviation: the set point's alpha-dot is known); False is the paper's model.
+    max_tilt_ref_rad: clip of |phi_r|, |theta_r|.
     singular_threshold: on the normalized |det Dbar|. damping: lambda of the damped solve.
     omega_min, omega_max: rotor speed magnitude limits [rad/s]. dt: control period [s].
     """
@@ -95,7 +97,7 @@ class ControllerConfig:
     reading: Reading = "cascade"
     position: PositionGains = field(default_factory=PositionGains)
     attitude_ff: AttitudeFF = "rate"
-    tilt_rate_ff: bool = False
+    tilt_rate_ff: bool = True
     max_tilt_ref_rad: float = 0.5
     singular_threshold: float = 1e-3
     damping: float = 0.05

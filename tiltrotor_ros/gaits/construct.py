@@ -33,14 +33,17 @@ class Footfall:
     default_scale: int
     description: str
     signs: tuple[float, float, float, float] = NOTES_SIGNS
+    offset_deg: float = 0.0  # mean leg angle (limbs sweep asymmetrically about the vertical)
 
 
-def leg_angle(phase: float, touchdown: float, duty: float, amplitude: float) -> float:
-    """Leg sweep angle at ``phase``: +A at touchdown, -A at liftoff, back to +A in swing."""
+def leg_angle(
+    phase: float, touchdown: float, duty: float, amplitude: float, offset: float = 0.0
+) -> float:
+    """Leg sweep angle at ``phase``: offset + A at touchdown, offset - A at liftoff, back in swing."""
     u = (phase - touchdown) % 1.0
     if u <= duty:
-        return amplitude * (1.0 - 2.0 * u / duty)
-    return amplitude * (-1.0 + 2.0 * (u - duty) / (1.0 - duty))
+        return offset + amplitude * (1.0 - 2.0 * u / duty)
+    return offset + amplitude * (-1.0 + 2.0 * (u - duty) / (1.0 - duty))
 
 
 def keyframes(f: Footfall) -> tuple[list[float], list[list[float]]]:
@@ -53,7 +56,7 @@ def keyframes(f: Footfall) -> tuple[list[float], list[list[float]]]:
         marks.add(round((td + f.duty) % 1.0, 9))
     phases = sorted(marks)
     rows = [
-        [round(s * leg_angle(ph, f.touchdown[leg], f.duty, f.amplitude_deg), 6) + 0.0
+        [round(s * leg_angle(ph, f.touchdown[leg], f.duty, f.amplitude_deg, f.offset_deg), 6) + 0.0
          for leg, s in zip(LEGS, f.signs, strict=True)]
         for ph in phases
     ]  # fmt: skip
@@ -63,37 +66,49 @@ def keyframes(f: Footfall) -> tuple[list[float], list[list[float]]]:
 _SOURCE = (
     "[assumption] Reconstructed: the paper's figure for this gait is lost. Footfall timing from "
     "textbook cat gait data (Vilensky 1991 was not reachable), each leg a piecewise-linear sweep "
-    "(+A at touchdown, -A at liftoff), rotors 1..4 = legs LF, LH, RH, RF with the signs above; "
+    "(offset + A at touchdown, offset - A at liftoff), rotors 1..4 = legs LF, LH, RH, RF with the "
+    "signs above; "
     "see tiltrotor_ros/gaits/construct.py and README 'Gaits'."
 )
+
+# Mean leg angle of the four cat gaits **[assumption, calibrated]**: limbs sweep further back
+# than forward, so each sweep is offset by LEG_OFFSET_DEG (before scaling). It gives every gait a
+# constant lateral thrust component that the conventional decoupler leaves to the position loop
+# and the modified one cancels; with it the walk (1/3, T = 1 s, line) reproduces the paper's two
+# numbers (README 'Reproduction'). The offset adds no yaw torque (the signed tilts sum to zero).
+LEG_OFFSET_DEG = 15.0
 
 FOOTFALLS: tuple[Footfall, ...] = (
     Footfall(
         "trot", "T", {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5}, 0.5, 30.0, 1,
-        "Trot (the earlier cat-trot paper): diagonal pairs LF+RH and RF+LH half a period apart. "
-        "Invertible near zero attitude for any amplitude.",
+        "Trot (the earlier cat-trot paper): diagonal pairs LF+RH and RF+LH half a period apart, "
+        "symmetric sweep. Invertible near zero attitude for any amplitude.",
     ),
     Footfall(
         "walk", "W", {"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75}, 0.65, 30.0, 3,
-        "Lateral-sequence walk: LH, LF, RH, RF a quarter period apart, duty 0.65, rotor signs "
-        "(+, -, -, +). Singular at zero attitude unscaled (first at about 18 deg); the paper "
-        "flies it at 1/3.",
-        MIRRORED_SIGNS,
+        "Lateral-sequence walk: LH, LF, RH, RF a quarter period apart, duty 0.65, sweep +-30 deg "
+        "about a 15 deg offset, rotor signs (+, -, -, +). Singular at zero attitude unscaled; "
+        "the paper flies it at 1/3.",
+        MIRRORED_SIGNS, LEG_OFFSET_DEG,
     ),
     Footfall(
         "run", "R", {"LF": 0.0, "LH": 0.0, "RF": 0.5, "RH": 0.5}, 0.4, 8.0, 1,
         "Run: the paper does not define it beyond 'symmetrical, faster than trot'; here pace-like "
-        "lateral pairs LF+LH and RF+RH half a period apart, duty 0.4. Flown unscaled.",
+        "lateral pairs LF+LH and RF+RH half a period apart, duty 0.4, sweep +-8 deg about a "
+        "15 deg offset. Flown unscaled.",
+        NOTES_SIGNS, LEG_OFFSET_DEG,
     ),
     Footfall(
         "transverse_gallop", "TG", {"LH": 0.0, "RH": 0.1, "LF": 0.5, "RF": 0.6}, 0.35, 20.0, 3,
-        "Transverse gallop: LH, RH, LF, RF at 0, 0.1, 0.5, 0.6, duty 0.35. Singular at zero "
-        "attitude unscaled (first at about 12.5 deg); the paper flies it at 1/3.",
+        "Transverse gallop: LH, RH, LF, RF at 0, 0.1, 0.5, 0.6, duty 0.35, sweep +-20 deg about a "
+        "15 deg offset. Singular at zero attitude unscaled; the paper flies it at 1/3.",
+        NOTES_SIGNS, LEG_OFFSET_DEG,
     ),
     Footfall(
         "rotary_gallop", "RG", {"LH": 0.0, "RH": 0.1, "RF": 0.5, "LF": 0.6}, 0.35, 22.0, 3,
-        "Rotary gallop: LH, RH, RF, LF at 0, 0.1, 0.5, 0.6, duty 0.35. Singular at zero "
-        "attitude unscaled (first at about 12.5 deg); the paper flies it at 1/3.",
+        "Rotary gallop: LH, RH, RF, LF at 0, 0.1, 0.5, 0.6, duty 0.35, sweep +-22 deg about a "
+        "15 deg offset. Singular at zero attitude unscaled; the paper flies it at 1/3.",
+        NOTES_SIGNS, LEG_OFFSET_DEG,
     ),
 )  # fmt: skip
 
@@ -107,7 +122,7 @@ def to_toml(f: Footfall) -> str:
         f"# Gait table '{f.name}'. Generated by `python -m tiltrotor_ros.gaits.construct`;",
         "# edit the generator's FOOTFALLS, or copy this file and pass it with --gait-file.",
         f"# Touchdowns (fraction of the stride): {td}; duty factor {f.duty:g};",
-        f"# sweep amplitude {f.amplitude_deg:g} deg before scaling; rotor signs "
+        f"# sweep +-{f.amplitude_deg:g} deg about {f.offset_deg:g} deg before scaling; rotor signs "
         f"({', '.join('+' if v > 0 else '-' for v in f.signs)}).",
         f'name = "{f.name}"',
         f'label = "{f.label}"',

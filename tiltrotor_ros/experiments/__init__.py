@@ -1,0 +1,1 @@
+"""The paper's experiment grid (Sections 5-6) and its figures."""
