@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..gaits import GaitFileError
-from .common import CliError, add_run_flags, print_json, run_config_from_args
+from .common import CliError, add_run_flags, positive_float, print_json, run_config_from_args
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
@@ -27,6 +27,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ap.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     ap.add_argument(
         "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use (default: a free one)"
+    )
+    ap.add_argument(
+        "--watchdog",
+        type=positive_float,
+        default=10.0,
+        metavar="S",
+        help="wall seconds the plant waits for a step's command before it stops the flight (default 10)",
     )
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.set_defaults(func=run)
@@ -70,9 +77,8 @@ def run(args: argparse.Namespace) -> int:
     )
     progress = _Progress()
     try:
-        result = fly(
-            cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite
-        )
+        result = fly(cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite,
+                     watchdog_s=args.watchdog)  # fmt: skip
     except FlightError as exc:
         raise CliError(str(exc)) from None
     finally:

@@ -112,6 +112,7 @@ def fly(
     overwrite: bool = False,
     evaluate_bag: bool = True,
     on_started: Callable[[dict[str, subprocess.Popen]], None] | None = None,
+    watchdog_s: float = 10.0,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
@@ -128,6 +129,7 @@ def fly(
         cfg, bag=str(bag), peers=["gait_scheduler", "reference_generator", "controller", "recorder"]
     )
     node_params["recorder"]["run_config"] = json.dumps(_config_record(cfg))
+    node_params["sim_node"]["watchdog_timeout_s"] = float(watchdog_s)
     params_file = logdir / "params.yaml"
     params_file.write_text(params_yaml(node_params, namespace))
     procs: dict[str, subprocess.Popen] = {}
@@ -220,6 +222,17 @@ def fly(
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
         message=failure, logs=str(logdir),
     )  # fmt: skip
+    if bag.is_dir() and list(bag.glob("*.mcap")):
+        from ..bag.repair import needs_recovery, recover
+
+        if needs_recovery(bag):  # the recorder died: keep what it wrote, readable by any tool
+            try:
+                recover(bag)
+                result.message = (
+                    result.message + "; " if result.message else ""
+                ) + "bag recovered up to the failure"
+            except Exception as exc:
+                result.message += f"; bag recovery failed: {exc}"
     if bag.is_dir():
         shutil.copy(params_file, bag / "run_params.yaml")
     if evaluate_bag and bag.is_dir() and list(bag.glob("*.mcap")):

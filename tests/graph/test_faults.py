@@ -1,0 +1,149 @@
+"""Faults injected into a running graph: the flight stops cleanly, says why, keeps the bag."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from tiltrotor_ros.bag.evaluate import evaluate
+from tiltrotor_ros.bag.reader import read_flight
+from tiltrotor_ros.engine import RunConfig
+from tiltrotor_ros.nodes.common import contract_publisher, contract_subscription
+from tiltrotor_ros.orchestrate import fly
+
+pytestmark = pytest.mark.graph
+LONG = RunConfig(gait="trot", reference="line", duration_s=120.0)
+
+
+def _inject(procs_box: dict, name: str, sig: int, after_s: float) -> threading.Thread:
+    def run():
+        while "procs" not in procs_box:
+            time.sleep(0.05)
+        time.sleep(after_s)
+        procs_box["t_inject"] = time.monotonic()
+        procs_box["pids"] = [p.pid for p in procs_box["procs"].values()]
+        os.kill(procs_box["procs"][name].pid, sig)
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    return th
+
+
+def _assert_no_orphans(pids):
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def _fly_with_fault(tmp_path, name, sig, after_s=6.0, **kw):
+    box: dict = {}
+    _inject(box, name, sig, after_s)
+    t0 = time.monotonic()
+    r = fly(
+        LONG, tmp_path / f"fault_{name}", on_started=lambda p: box.__setitem__("procs", p), **kw
+    )
+    return r, box, time.monotonic() - t0
+
+
+@pytest.mark.parametrize("node", ["controller", "gait_scheduler", "sim_node"])
+def test_a_node_killed_mid_flight_is_named_and_the_bag_kept(tmp_path, node):
+    r, box, _ = _fly_with_fault(tmp_path, node, signal.SIGKILL)
+    assert r.status == "failed" and node in r.message and "SIGKILL" in r.message
+    _assert_no_orphans(box["pids"])
+    f = read_flight(r.bag)
+    assert f.steps > 100 and not f.truncated
+    assert evaluate(f, 0.0)["steps"] == f.steps
+
+
+def test_the_recorder_killed_mid_flight_leaves_a_recovered_bag(tmp_path):
+    rosbags = pytest.importorskip("rosbags.highlevel")
+    from rosbags.typesys import Stores, get_typestore
+
+    r, box, _ = _fly_with_fault(tmp_path, "recorder", signal.SIGKILL)
+    assert r.status == "failed" and "recorder" in r.message and "recovered" in r.message
+    _assert_no_orphans(box["pids"])
+    f = read_flight(r.bag)
+    assert f.steps > 100
+    with rosbags.AnyReader(
+        [f.path.parent], default_typestore=get_typestore(Stores.ROS2_JAZZY)
+    ) as rd:
+        assert sum(1 for _ in rd.messages()) > 500
+    out = subprocess.run([sys.executable, "-m", "tiltrotor_ros.cli.main", "eval", r.bag, "--from", "0"],
+                         capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 0
+
+
+def test_a_hung_controller_trips_the_plant_watchdog(tmp_path):
+    r, box, elapsed = _fly_with_fault(tmp_path, "controller", signal.SIGSTOP, watchdog_s=2.0)
+    assert r.status == "failed"
+    assert "watchdog" in r.message and "/tiltrotor/rotor_cmd" in r.message
+    assert elapsed - (box["t_inject"] - 0) < 60  # ended, did not free-wheel
+    _assert_no_orphans(box["pids"])
+    assert read_flight(r.bag).steps > 100
+
+
+def test_sigterm_to_fly_ends_every_child_and_finalizes_the_bag(tmp_path):
+    bag = tmp_path / "term"
+    p = subprocess.Popen([sys.executable, "-m", "tiltrotor_ros.cli.main", "fly", "--duration", "120", "--bag",
+                          str(bag), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list(bag.glob("*.mcap")):
+        time.sleep(0.2)
+    time.sleep(4.0)
+    children = subprocess.run(
+        ["pgrep", "-P", str(p.pid)], capture_output=True, text=True
+    ).stdout.split()
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 130 and json.loads(out)["status"] == "interrupted", err
+    _assert_no_orphans([int(c) for c in children])
+    f = read_flight(bag)
+    assert not f.truncated and f.steps > 100
+
+
+def test_the_plant_rejects_a_non_finite_command(peer, start_node):
+    proc = start_node("sim_node", duration_s=1.0, peers="controller,gait_scheduler")
+    odoms: list[bytes] = []
+    contract_subscription(peer.node, C.ODOM, odoms.append)
+    for t in (C.ODOM, C.TILT_SETPOINT, C.REFERENCE):
+        contract_subscription(peer.node, t, lambda d: None)
+    cmd_pub = contract_publisher(peer.node, C.ROTOR_CMD)
+    tilt_pub = contract_publisher(peer.node, C.TILT_SETPOINT)
+    contract_publisher(peer.node, C.CONTROLLER_STATUS)
+    assert peer.spin_until(lambda: len(odoms) > 0, timeout=30.0)
+    tilt_pub.publish(M.tilt_setpoint(0, (0.0,) * 4, (0.0,) * 4))
+    cmd_pub.publish(M.rotor_cmd(0, (-300.0, math.nan, -300.0, 300.0), (0.0,) * 4))
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2
+    assert b"rejected command" in err and b"non-finite" in err
+
+
+def test_the_plant_rejects_a_wrong_length_command(peer, start_node):
+    proc = start_node("sim_node", duration_s=1.0, peers="controller,gait_scheduler")
+    odoms: list[bytes] = []
+    contract_subscription(peer.node, C.ODOM, odoms.append)
+    for t in (C.ODOM, C.TILT_SETPOINT, C.REFERENCE):
+        contract_subscription(peer.node, t, lambda d: None)
+    cmd_pub = contract_publisher(peer.node, C.ROTOR_CMD)
+    tilt_pub = contract_publisher(peer.node, C.TILT_SETPOINT)
+    contract_publisher(peer.node, C.CONTROLLER_STATUS)
+    assert peer.spin_until(lambda: len(odoms) > 0, timeout=30.0)
+    from msgs_schema import cdr
+
+    short = cdr.encode("sensor_msgs/msg/JointState", {
+        "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""}, "name": ["rotor_1", "rotor_2"],
+        "position": [], "velocity": [-300.0, 300.0], "effort": []})  # fmt: skip
+    tilt_pub.publish(M.tilt_setpoint(0, (0.0,) * 4, (0.0,) * 4))
+    cmd_pub.publish(short)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and b"rejected command" in err
