@@ -111,7 +111,8 @@ def test_sigterm_to_fly_ends_every_child_and_finalizes_the_bag(tmp_path):
     assert not f.truncated and f.steps > 100
 
 
-def test_the_plant_rejects_a_non_finite_command(peer, start_node):
+def _plant_with_fake_peers(peer, start_node):
+    """A plant waiting for step 0's command, with the test's publishers for it."""
     proc = start_node("sim_node", duration_s=1.0, peers="controller,gait_scheduler")
     odoms: list[bytes] = []
     contract_subscription(peer.node, C.ODOM, odoms.append)
@@ -121,6 +122,11 @@ def test_the_plant_rejects_a_non_finite_command(peer, start_node):
     tilt_pub = contract_publisher(peer.node, C.TILT_SETPOINT)
     contract_publisher(peer.node, C.CONTROLLER_STATUS)
     assert peer.spin_until(lambda: len(odoms) > 0, timeout=30.0)
+    return proc, cmd_pub, tilt_pub
+
+
+def test_the_plant_rejects_a_non_finite_command(peer, start_node):
+    proc, cmd_pub, tilt_pub = _plant_with_fake_peers(peer, start_node)
     tilt_pub.publish(M.tilt_setpoint(0, (0.0,) * 4, (0.0,) * 4))
     cmd_pub.publish(M.rotor_cmd(0, (-300.0, math.nan, -300.0, 300.0), (0.0,) * 4))
     _, err = proc.communicate(timeout=30)
@@ -129,15 +135,7 @@ def test_the_plant_rejects_a_non_finite_command(peer, start_node):
 
 
 def test_the_plant_rejects_a_wrong_length_command(peer, start_node):
-    proc = start_node("sim_node", duration_s=1.0, peers="controller,gait_scheduler")
-    odoms: list[bytes] = []
-    contract_subscription(peer.node, C.ODOM, odoms.append)
-    for t in (C.ODOM, C.TILT_SETPOINT, C.REFERENCE):
-        contract_subscription(peer.node, t, lambda d: None)
-    cmd_pub = contract_publisher(peer.node, C.ROTOR_CMD)
-    tilt_pub = contract_publisher(peer.node, C.TILT_SETPOINT)
-    contract_publisher(peer.node, C.CONTROLLER_STATUS)
-    assert peer.spin_until(lambda: len(odoms) > 0, timeout=30.0)
+    proc, cmd_pub, tilt_pub = _plant_with_fake_peers(peer, start_node)
     from msgs_schema import cdr
 
     short = cdr.encode("sensor_msgs/msg/JointState", {
@@ -147,3 +145,76 @@ def test_the_plant_rejects_a_wrong_length_command(peer, start_node):
     cmd_pub.publish(short)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2 and b"rejected command" in err
+
+
+def test_a_malformed_parameter_file_is_one_line_and_exit_2(domain, tmp_path):
+    from tiltrotor_ros.orchestrate.executables import command
+    from tiltrotor_ros.orchestrate.flight import child_env
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/tiltrotor/gait_scheduler:\n  ros__parameters:\n    period_s: [1.0, \n")
+    wrong = tmp_path / "wrong.yaml"
+    wrong.write_text('/tiltrotor/gait_scheduler:\n  ros__parameters:\n    period_s: "fast"\n')
+    for f in (bad, wrong):
+        argv = [
+            *command("gait_scheduler"),
+            "--ros-args",
+            "-r",
+            "__ns:=/tiltrotor",
+            "--params-file",
+            str(f),
+        ]
+        out = subprocess.run(
+            argv, env=child_env(domain), capture_output=True, text=True, timeout=60
+        )
+        assert out.returncode == 2, out.stderr
+        # Our own one line (rcl may log its own parse error before it).
+        ours = [
+            ln
+            for ln in out.stderr.splitlines()
+            if "cannot start:" in ln or "parameter period_s" in ln
+        ]
+        assert len(ours) == 1 and "Traceback" not in out.stderr, out.stderr
+
+
+def test_stray_traffic_on_the_default_domain_changes_nothing(tmp_path):
+    """A publisher spraying garbage commands on domain 0 while a flight runs on its own domain."""
+    from tiltrotor_ros.bag.engine_bag import simulate_to_bag
+    from tiltrotor_ros.orchestrate.domains import DomainLease
+    from tiltrotor_ros.orchestrate.flight import child_env
+
+    lease = DomainLease(0).__enter__()  # claim the default domain (localhost only) for the stray
+    stray = subprocess.Popen(
+        [sys.executable, "-c", STRAY],
+        env=child_env(0),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        assert stray.stdout.readline().strip() == b"spraying"
+        cfg = RunConfig(gait="walk", reference="line", duration_s=2.0)
+        r = fly(cfg, tmp_path / "graph")
+        assert r.status == "ok" and r.domain_id != 0
+    finally:
+        stray.terminate()
+        stray.wait(timeout=10)
+        lease.__exit__(None, None, None)
+    simulate_to_bag(cfg, tmp_path / "engine")
+    assert read_flight(tmp_path / "graph").raw_odom == read_flight(tmp_path / "engine").raw_odom
+
+
+STRAY = """
+import math, time, rclpy
+from msgs_schema import contract as C, messages as M
+from tiltrotor_ros.nodes.common import contract_publisher
+rclpy.init(domain_id=0)
+n = rclpy.create_node('stray', namespace='/tiltrotor')
+pubs = [contract_publisher(n, t) for t in (C.ROTOR_CMD, C.TILT_SETPOINT)]
+print('spraying', flush=True)
+k = 0
+while True:
+    pubs[0].publish(M.rotor_cmd(k * 1_000_000, (math.nan,) * 4, (0.0,) * 4))
+    pubs[1].publish(M.tilt_setpoint(k * 1_000_000, (1.0,) * 4, (0.0,) * 4))
+    k += 1
+    time.sleep(0.001)
+"""
