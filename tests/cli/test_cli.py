@@ -7,6 +7,8 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from tiltrotor_ros.cli.main import main
 
@@ -102,3 +104,25 @@ def test_malformed_gait_file_exit_2(tmp_path):
     )
     out = run_cli("sim", "--gait-file", str(p))
     assert out.returncode == 2 and str(p) in out.stderr and "Traceback" not in out.stderr
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    flag=st.sampled_from(["--period", "--scale", "--duration", "--kp", "--sup-start"]),
+    value=st.one_of(st.text(max_size=8), st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                    st.integers(-5, 5).map(str)),
+)  # fmt: skip
+def test_random_run_flag_values_never_traceback(flag, value, capsys):
+    args = ["sim", "--duration", "0.005", flag, value]
+    if flag == "--duration":
+        args = ["sim", flag, value]
+    try:
+        code = main(args)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err  # read every example, so the fixture's buffer is per example
+    assert code in (0, 1, 2)
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1 and "error" in err
