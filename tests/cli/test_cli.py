@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from tiltrotor_ros.cli.main import main
@@ -117,6 +117,13 @@ def test_malformed_gait_file_exit_2(tmp_path):
 def test_random_run_flag_values_never_traceback(flag, value, capsys):
     args = ["sim", "--duration", "0.005", flag, value]
     if flag == "--duration":
+        try:
+            v = float(value)
+        except ValueError:
+            v = None
+        assume(
+            v is None or not (0.01 < v <= 5000.0)
+        )  # only invalid, tiny or too long: keep it fast
         args = ["sim", flag, value]
     try:
         code = main(args)

@@ -55,7 +55,9 @@ def _fly_with_fault(tmp_path, name, sig, after_s=6.0, **kw):
     return r, box, time.monotonic() - t0
 
 
-@pytest.mark.parametrize("node", ["controller", "gait_scheduler", "sim_node"])
+@pytest.mark.parametrize(
+    "node", ["controller", "gait_scheduler", "reference_generator", "sim_node"]
+)
 def test_a_node_killed_mid_flight_is_named_and_the_bag_kept(tmp_path, node):
     r, box, _ = _fly_with_fault(tmp_path, node, signal.SIGKILL)
     assert r.status == "failed" and node in r.message and "SIGKILL" in r.message

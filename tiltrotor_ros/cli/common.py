@@ -145,7 +145,7 @@ def add_run_flags(ap: argparse.ArgumentParser) -> None:
 
 def run_config_from_args(args: argparse.Namespace) -> RunConfig:
     try:
-        return RunConfig(
+        cfg = RunConfig(
             gait=args.gait,
             gait_file=args.gait_file,
             period_s=args.period,
@@ -162,7 +162,9 @@ def run_config_from_args(args: argparse.Namespace) -> RunConfig:
                 tilt_rate_ff=args.tilt_rate_ff,
             ),
         )
-    except ValueError as exc:
+        cfg.make_gait()  # validates the gait (file, period, scale) before anything runs
+        return cfg
+    except ValueError as exc:  # GaitFileError is a ValueError
         raise CliError(str(exc)) from None
 
 

@@ -12,6 +12,9 @@ from ..core.params import INITIAL_ROTOR_SPEED, VehicleParams
 from ..core.references import REFERENCES, Reference, make_reference
 from ..core.timebase import DEFAULT_DT_NS, steps_for
 from ..gaits import Gait, GaitTable, load_gait, load_gait_file
+from ..gaits.schedule import MAX_PERIOD_S, MIN_PERIOD_S
+
+MAX_STEPS = 5_000_000  # histories of ~320 bytes per step stay under ~2 GB
 
 
 @dataclass(frozen=True)
@@ -35,14 +38,23 @@ class RunConfig:
     sup_start_s: float = SUP_START_S
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.period_s) and self.period_s > 0):
-            raise ValueError(f"period must be > 0 s, got {self.period_s!r}")
+        if not (math.isfinite(self.period_s) and MIN_PERIOD_S <= self.period_s <= MAX_PERIOD_S):
+            raise ValueError(
+                f"period must be > 0 s (between {MIN_PERIOD_S:g} and {MAX_PERIOD_S:g}), got {self.period_s!r}"
+            )
         if self.scale is not None and (
             isinstance(self.scale, bool) or not isinstance(self.scale, int) or self.scale < 1
         ):
             raise ValueError(f"scale must be an integer n >= 1 (meaning 1/n), got {self.scale!r}")
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ValueError(f"duration must be > 0 s, got {self.duration_s!r}")
+        if not (isinstance(self.dt_ns, int) and self.dt_ns > 0):
+            raise ValueError(f"dt_ns must be a positive integer, got {self.dt_ns!r}")
+        if self.duration_s * 1e9 / self.dt_ns > MAX_STEPS:
+            raise ValueError(
+                f"duration {self.duration_s:g} s is more than {MAX_STEPS} steps "
+                f"({MAX_STEPS * self.dt_ns / 1e9:g} s), the most kept in memory"
+            )
         if self.reference not in REFERENCES:
             raise ValueError(
                 f"unknown reference {self.reference!r}; choose one of {', '.join(REFERENCES)}"
@@ -51,8 +63,6 @@ class RunConfig:
             raise ValueError(
                 f"unknown integrator {self.integrator!r}; choose one of {', '.join(INTEGRATORS)}"
             )
-        if not (isinstance(self.dt_ns, int) and self.dt_ns > 0):
-            raise ValueError(f"dt_ns must be a positive integer, got {self.dt_ns!r}")
         if self.steps < 1:
             raise ValueError(f"duration {self.duration_s!r} s is shorter than one step")
         if self.controller.dt * 1e9 != self.dt_ns and round(self.controller.dt * 1e9) != self.dt_ns:

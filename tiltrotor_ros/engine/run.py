@@ -58,6 +58,10 @@ class RunResult:
         )
 
     def summary(self) -> dict[str, object]:
+        """The run's figures; non-finite numbers are reported as None (JSON-safe)."""
+        return {k: _finite_or_none(v) for k, v in self._summary().items()}
+
+    def _summary(self) -> dict[str, object]:
         c = self.config
         e = self.error
         sup = sup_error(self.t, e, c.sup_start_s)
@@ -81,6 +85,12 @@ class RunResult:
             "status": self.status,
             "flags": self.flags,
         }
+
+
+def _finite_or_none(v: object) -> object:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 Sink = Callable[[int, Observation, tuple, tuple, RefSample, ControlOutput], None]

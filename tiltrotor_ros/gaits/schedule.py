@@ -11,6 +11,8 @@ import numpy as np
 from .table import GaitTable
 
 Vec4 = tuple[float, float, float, float]
+MIN_PERIOD_S = 1e-3  # one 1 ms step
+MAX_PERIOD_S = 1e6
 
 
 @dataclass(frozen=True)
@@ -30,8 +32,10 @@ class Gait:
     _coef: tuple[tuple[tuple[float, ...], ...], ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.period_s) and self.period_s > 0):
-            raise ValueError(f"gait period must be > 0 s, got {self.period_s!r}")
+        if not (math.isfinite(self.period_s) and MIN_PERIOD_S <= self.period_s <= MAX_PERIOD_S):
+            raise ValueError(
+                f"gait period must be > 0 s (between {MIN_PERIOD_S:g} and {MAX_PERIOD_S:g}), got {self.period_s!r}"
+            )
         if isinstance(self.scale, bool) or not isinstance(self.scale, int) or self.scale < 1:
             raise ValueError(f"gait scale n (for 1/n) must be an integer >= 1, got {self.scale!r}")
         knots = (*self.table.phase, self.table.phase[0] + 1.0)
