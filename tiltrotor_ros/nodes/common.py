@@ -83,11 +83,9 @@ def declare_parameters(node: Node, node_kind: str) -> dict[str, Any]:
 
 
 def ros_env_defaults() -> None:
-    """Never let discovery leave the machine, whatever the caller's shell says."""
+    """Keep discovery on this machine unless the caller chose a range (the orchestrator and the
+    tests always set LOCALHOST and a domain of their own)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-
-
-EXECUTORS = ("events", "single")
 
 
 def make_executor(kind: str | None = None) -> Any:
