@@ -28,12 +28,15 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--gait", default="trot")
     ap.add_argument("--reference", default="line")
+    ap.add_argument(
+        "--no-lookahead", action="store_true", help="do not pipeline the gait and reference"
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=args.duration)
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench"
-        r = fly(cfg, bag, evaluate_bag=True)
+        r = fly(cfg, bag, evaluate_bag=True, lookahead=not args.no_lookahead)
         size = sum(f.stat().st_size for f in bag.iterdir())
     peak_children_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     out = {
@@ -46,6 +49,7 @@ def main() -> int:
         "bag_bytes_per_sim_s": round(size / args.duration),
         "largest_child_peak_rss_mb": round(peak_children_kb / 1024, 1),
         "executor": os.environ.get("TILTROTOR_EXECUTOR", "single"),
+        "lookahead": not args.no_lookahead,
     }
     if args.json:
         print(json.dumps(out))

@@ -18,6 +18,7 @@ from .common import (
     run_node,
     wait_acked,
 )
+from .lookahead import Lookahead
 
 
 def make_gait(p: dict) -> Gait:
@@ -31,7 +32,9 @@ def make_gait(p: dict) -> Gait:
 class GaitScheduler(Node):
     def __init__(self) -> None:
         super().__init__("gait_scheduler")
-        self.gait = make_gait(declare_parameters(self, "gait_scheduler"))
+        p = declare_parameters(self, "gait_scheduler")
+        self.gait = make_gait(p)
+        self.lookahead = Lookahead(p)
         self.pub = contract_publisher(self, C.TILT_SETPOINT)
         contract_subscription(self, C.ODOM, self.on_odom)
         self.get_logger().info(
@@ -39,9 +42,9 @@ class GaitScheduler(Node):
         )
 
     def on_odom(self, data: bytes) -> None:
-        stamp = M.stamp_of(data)
-        alpha, rate = self.gait.sample(time_of(stamp))
-        self.pub.publish(M.tilt_setpoint(stamp, alpha, rate))
+        for stamp in self.lookahead.stamps(M.stamp_of(data)):
+            alpha, rate = self.gait.sample(time_of(stamp))
+            self.pub.publish(M.tilt_setpoint(stamp, alpha, rate))
 
     def close(self) -> None:
         wait_acked([self.pub])

@@ -46,6 +46,16 @@ COMMON = (
     Param("initial_rotor_speed", INITIAL_ROTOR_SPEED, "|omega| at t = 0 [rad/s] (paper: 300)"),
 )
 
+# The gait scheduler and the reference generator depend on time only, so they may answer step k
+# with step k+1's message as well: the controller then has both ready when odom(k+1) arrives.
+PIPELINE = (
+    Param(
+        "lookahead", False, "answer odom(k) with step k+1 as well (pipelining a time-only output)"
+    ),
+    Param("step_ns", DEFAULT_DT_NS, "step [ns], for the lookahead stamp"),
+    Param("steps", 0, "number of steps of the flight: no lookahead past the last (0: unbounded)"),
+)
+
 NODE_PARAMS: dict[str, tuple[Param, ...]] = {
     "sim_node": (
         Param("duration_s", 40.0, "simulated seconds to fly (steps = duration / step)"),
@@ -58,12 +68,14 @@ NODE_PARAMS: dict[str, tuple[Param, ...]] = {
         *VEHICLE,
     ),
     "gait_scheduler": (
+        *PIPELINE,
         Param("gait", "trot", "shipped gait", GAIT_NAMES),
         Param("gait_file", "", "gait table file (TOML); overrides 'gait' when set"),
         Param("period_s", 1.0, "gait period [s]"),
         Param("scale", 0, "scale tilt angles by 1/scale; 0 = the paper's scale for the gait"),
     ),
     "reference_generator": (
+        *PIPELINE,
         Param("reference", "line", "reference trajectory (paper: line eq. 19, circle eq. 20)", REFERENCES),
     ),
     "controller": (
@@ -135,19 +147,20 @@ def _vehicle_values(v: VehicleParams) -> dict[str, Any]:
 
 
 def from_run_config(
-    cfg: RunConfig, bag: str = "", peers: list[str] | None = None
+    cfg: RunConfig, bag: str = "", peers: list[str] | None = None, lookahead: bool = False
 ) -> dict[str, dict[str, Any]]:
     """Every node's parameters for flying ``cfg`` through the graph (the engine's twin)."""
     c = cfg.controller
     common = {"step_ns": cfg.dt_ns, "initial_rotor_speed": cfg.initial_rotor_speed}
     vehicle = _vehicle_values(cfg.vehicle)
+    pipeline = {"lookahead": lookahead, "step_ns": cfg.dt_ns, "steps": cfg.steps}
     out = {
         "sim_node": values("sim_node", {"duration_s": cfg.duration_s, "integrator": cfg.integrator,
                                         **common, **vehicle,
                                         **({"peers": ",".join(peers)} if peers is not None else {})}),
-        "gait_scheduler": values("gait_scheduler", {"gait": cfg.gait, "gait_file": cfg.gait_file or "",
+        "gait_scheduler": values("gait_scheduler", {**pipeline, "gait": cfg.gait, "gait_file": cfg.gait_file or "",
                                                     "period_s": cfg.period_s, "scale": cfg.scale or 0}),
-        "reference_generator": values("reference_generator", {"reference": cfg.reference}),
+        "reference_generator": values("reference_generator", {**pipeline, "reference": cfg.reference}),
         "controller": values("controller", {
             "decoupler": c.decoupler, "gains_reading": c.reading, "gains_k1": list(c.gains.k1),
             "gains_k2": list(c.gains.k2), "gains_k3": list(c.gains.k3), "kp": c.position.kp,

@@ -17,6 +17,7 @@ from .common import (
     wait_acked,
 )
 from .convert import reference_axes
+from .lookahead import Lookahead
 
 
 class ReferenceGenerator(Node):
@@ -24,13 +25,14 @@ class ReferenceGenerator(Node):
         super().__init__("reference_generator")
         p = declare_parameters(self, "reference_generator")
         self.ref = make_reference(p["reference"])
+        self.lookahead = Lookahead(p)
         self.pub = contract_publisher(self, C.REFERENCE)
         contract_subscription(self, C.ODOM, self.on_odom)
         self.get_logger().info(f"reference {self.ref.name}")
 
     def on_odom(self, data: bytes) -> None:
-        stamp = M.stamp_of(data)
-        self.pub.publish(M.reference(stamp, reference_axes(self.ref, time_of(stamp))))
+        for stamp in self.lookahead.stamps(M.stamp_of(data)):
+            self.pub.publish(M.reference(stamp, reference_axes(self.ref, time_of(stamp))))
 
     def close(self) -> None:
         wait_acked([self.pub])

@@ -113,6 +113,7 @@ def fly(
     evaluate_bag: bool = True,
     on_started: Callable[[dict[str, subprocess.Popen]], None] | None = None,
     watchdog_s: float = 10.0,
+    lookahead: bool = True,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
@@ -126,8 +127,9 @@ def fly(
         shutil.rmtree(bag)
     logdir = Path(tempfile.mkdtemp(prefix="tiltrotor-fly-"))
     node_params = from_run_config(
-        cfg, bag=str(bag), peers=["gait_scheduler", "reference_generator", "controller", "recorder"]
-    )
+        cfg, bag=str(bag), peers=["gait_scheduler", "reference_generator", "controller", "recorder"],
+        lookahead=lookahead,
+    )  # fmt: skip
     node_params["recorder"]["run_config"] = json.dumps(_config_record(cfg))
     node_params["sim_node"]["watchdog_timeout_s"] = float(watchdog_s)
     params_file = logdir / "params.yaml"
