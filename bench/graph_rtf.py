@@ -2,7 +2,8 @@
 
     python bench/graph_rtf.py [--duration 10] [--gait trot] [--reference line]
 
-Prints the flight's real-time factor (simulated seconds per wall second), steps per second,
+Prints the flight's real-time factor (simulated seconds per wall second), steps per second, the
+ratio to this machine's lockstep ceiling measured in the same run (``lockstep_ceiling.py``),
 per-process peak resident memory (from the kernel's rusage of each child), and the bag size
 per simulated second. Figures, not a test.
 """
@@ -39,6 +40,10 @@ def main() -> int:
         r = fly(cfg, bag, evaluate_bag=True, lookahead=not args.no_lookahead)
         size = sum(f.stat().st_size for f in bag.iterdir())
     peak_children_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    sys.path.insert(0, str(Path(__file__).parent))
+    from lockstep_ceiling import ceiling
+
+    ceil = ceiling(5.0)
     out = {
         "status": r.status,
         "duration_s": args.duration,
@@ -48,6 +53,10 @@ def main() -> int:
         "steps_per_s": round(r.steps / r.wall_time_s, 1) if r.wall_time_s else None,
         "bag_bytes_per_sim_s": round(size / args.duration),
         "largest_child_peak_rss_mb": round(peak_children_kb / 1024, 1),
+        "lockstep_ceiling_round_trips_per_s": round(ceil, 1),
+        "graph_steps_per_s_over_ceiling": round(r.steps / r.wall_time_s / ceil, 3)
+        if r.wall_time_s
+        else None,
         "executor": os.environ.get("TILTROTOR_EXECUTOR", "single"),
         "lookahead": not args.no_lookahead,
     }
