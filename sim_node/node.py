@@ -20,7 +20,7 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
 from tiltrotor_ros.core.plant import PlantInputError, check_vector, observe, plant_step
-from tiltrotor_ros.core.state import ROTORS, initial_state
+from tiltrotor_ros.core.state import initial_state
 from tiltrotor_ros.core.timebase import stamp_of_step, steps_for, time_of
 from tiltrotor_ros.nodes.common import (
     EXIT_BAD_INPUT,
@@ -33,6 +33,7 @@ from tiltrotor_ros.nodes.common import (
     run_node,
     wait_acked,
 )
+from tiltrotor_ros.nodes.convert import odom_message, rotor_state_message
 from tiltrotor_ros.nodes.parameters import vehicle_from
 
 WAITED = (C.ROTOR_CMD, C.TILT_SETPOINT)
@@ -122,9 +123,7 @@ class SimNode(Node):
             stamp = stamp_of_step(k, self.step_ns)
             obs = observe(x)
             self.pub_clock.publish(M.clock(stamp))
-            self.pub_odom.publish(
-                M.odom(stamp, obs.position, obs.orientation, obs.velocity_body, obs.rates_body)
-            )
+            self.pub_odom.publish(odom_message(stamp, obs))
             got = self.wait_for(stamp)
             try:
                 _, cmd, _ = M.decode_rotor_cmd(got[C.ROTOR_CMD])
@@ -136,9 +135,9 @@ class SimNode(Node):
                 raise NodeFailure(
                     f"rejected command at t = {time_of(stamp):.3f} s: {exc}", EXIT_BAD_INPUT
                 ) from None
-            omega = x[ROTORS].tolist()
-            accel = [(c - o) / dt for c, o in zip(cmd, omega, strict=True)]
-            self.pub_state.publish(M.rotor_state(stamp, omega, accel, alpha, rate))
+            self.pub_state.publish(
+                rotor_state_message(stamp, obs.rotor_speeds, cmd, alpha, rate, dt)
+            )
             x = plant_step(x, time_of(stamp), cmd, alpha, rate, self.vehicle, dt, p["integrator"])
             if not all(math.isfinite(v) for v in x.tolist()):
                 raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -27,6 +28,23 @@ def _odom(stamp: int, x=None) -> bytes:
     return M.odom(stamp, o.position, o.orientation, o.velocity_body, o.rates_body)
 
 
+def _settle(peer, seconds: float = 0.5) -> None:
+    """Discovery is symmetric but not simultaneous: let the node's side match ours too."""
+    end = time.monotonic() + seconds
+    peer.spin_until(lambda: time.monotonic() > end, timeout=seconds + 1.0)
+
+
+def _warm_up(peer, pub, got: dict) -> None:
+    """Publish a throw-away odom until the node answers it (its publisher has matched us)."""
+    stamp = 999_000_000_000
+    for _ in range(100):
+        pub.publish(_odom(stamp))
+        if peer.spin_until(lambda: stamp in got, timeout=0.2):
+            break
+    assert stamp in got, "the node never answered"
+    got.pop(stamp)
+
+
 def _wait_matched(peer, pub, subs: int = 1) -> None:
     assert peer.spin_until(lambda: pub.get_subscription_count() >= subs), "node did not subscribe"
 
@@ -38,10 +56,13 @@ def test_gait_scheduler_answers_odom_with_the_core_gait(peer, start_node):
     pub = contract_pub(peer.node, C.ODOM)
     _wait_matched(peer, pub)
     assert peer.spin_until(lambda: peer.node.count_publishers(C.TILT_SETPOINT) >= 1)
+    _warm_up(peer, pub, got)
     stamps = [0, 1_000_000, 777_000_000, 1_999_000_000, 5_123_000_000]
     for s in stamps:
         pub.publish(_odom(s))
-    assert peer.spin_until(lambda: len(got) == len(stamps)), proc.stderr
+    assert peer.spin_until(lambda: set(stamps) <= got.keys()), (
+        proc.stderr
+    )  # late warm-up answers may follow
     gait = Gait(load_gait("walk"), 2.0, 3)
     for s in stamps:
         stamp, alpha, rate = M.decode_tilt_setpoint(got[s])
@@ -56,10 +77,11 @@ def test_reference_generator_answers_with_the_core_reference(peer, start_node):
     pub = contract_pub(peer.node, C.ODOM)
     _wait_matched(peer, pub)
     assert peer.spin_until(lambda: peer.node.count_publishers(C.REFERENCE) >= 1)
+    _warm_up(peer, pub, got)
     stamps = [0, 20_000_000_000, 31_415_000_000]
     for s in stamps:
         pub.publish(_odom(s))
-    assert peer.spin_until(lambda: len(got) == len(stamps))
+    assert peer.spin_until(lambda: set(stamps) <= got.keys())  # late warm-up answers may follow
     ref = make_reference("circle")
     for s in stamps:
         stamp, axes = M.decode_reference(got[s])
@@ -76,6 +98,7 @@ def test_controller_publishes_the_core_command(peer, start_node):
     for p in pubs.values():
         _wait_matched(peer, p)
     assert peer.spin_until(lambda: peer.node.count_publishers(C.ROTOR_CMD) >= 1)
+    _settle(peer)
     gait = Gait(load_gait("trot"), 1.0, 1)
     ref = make_reference("line")
     cfg, vp = ControllerConfig(decoupler="modified"), VehicleParams()

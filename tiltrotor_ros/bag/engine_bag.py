@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 from msgs_schema import contract as C
 
-from ..engine.config import RunConfig
+from ..engine.config import RunConfig, config_record
 from ..engine.run import RunResult, simulate
 from ..nodes.convert import step_messages
 from .writer import BagWriter
@@ -17,8 +16,7 @@ from .writer import BagWriter
 def simulate_to_bag(cfg: RunConfig, bag: str | Path, overwrite: bool = False,
                     namespace: str = C.DEFAULT_NAMESPACE) -> RunResult:  # fmt: skip
     """Fly ``cfg`` in-process and record every contract topic to ``bag``."""
-    record = asdict(cfg)
-    record["engine"] = "inprocess"
+    record = config_record(cfg, engine="inprocess")
     writer = BagWriter.create(
         bag,
         namespace=namespace,

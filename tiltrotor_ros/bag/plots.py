@@ -90,31 +90,19 @@ def plot_flight(f: Flight, out: str | Path, t_start: float = 20.0) -> list[Path]
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title("attitude and its references")
     save(fig, "attitude.png")
-    # 4. Rotor speeds.
-    fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
-    for i in range(4):
-        ax.plot(t, f.rotor_speed[:, i], color=ROTORS[i], lw=1.0, label=f"$\\omega_{i + 1}$")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("rotor speed [rad/s]")
-    ax.set_title("rotor speeds (signed: 1, 3 clockwise)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=4)
-    save(fig, "rotor_speeds.png")
-    # 5. Tilt angles.
-    fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
-    for i in range(4):
-        ax.plot(
-            t,
-            np.degrees(f.tilt[:, i]),
-            color=ROTORS[i],
-            lw=1.0,
-            ls="-" if i < 2 else "--",
-            label=f"$\\alpha_{i + 1}$",
-        )
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("tilt [deg]")
-    ax.set_title("tilt angles (gait)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=4)
-    save(fig, "tilt.png")
+    # 4-5. Rotor speeds and tilt angles, one line per rotor.
+    for values, symbol, ylabel, title, name, dashed in (
+        (f.rotor_speed, "omega", "rotor speed [rad/s]", "rotor speeds (1, 3 clockwise)", "rotor_speeds.png", False),
+        (np.degrees(f.tilt), "alpha", "tilt [deg]", "tilt angles (gait)", "tilt.png", True),
+    ):  # fmt: skip
+        fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
+        for i in range(4):
+            ax.plot(t, values[:, i], color=ROTORS[i], lw=1.0, ls="--" if dashed and i >= 2 else "-",
+                    label=f"$\\{symbol}_{i + 1}$")  # fmt: skip
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, ncol=4)
+        save(fig, name)
     return written

@@ -144,6 +144,9 @@ class BagWriter:
             self._first = stamp_ns
         self._last = max(self._last, stamp_ns)
 
+    def count(self, topic: str) -> int:
+        return self._channels[topic].count
+
     def counts(self) -> dict[str, int]:
         return {t: c.count for t, c in self._channels.items()}
 

@@ -7,7 +7,6 @@ import sys
 import time
 from pathlib import Path
 
-from ..gaits import GaitFileError
 from .common import CliError, add_run_flags, positive_float, print_json, run_config_from_args
 
 EXIT_FAILED = 1
@@ -64,11 +63,8 @@ class _Progress:
 def run(args: argparse.Namespace) -> int:
     from ..orchestrate import FlightError, fly
 
-    cfg = run_config_from_args(args)
-    try:
-        table = cfg.gait_table()
-    except GaitFileError as exc:
-        raise CliError(str(exc)) from None
+    cfg = run_config_from_args(args)  # validates the gait too
+    table = cfg.gait_table()
     bag = (
         Path(args.bag)
         if args.bag

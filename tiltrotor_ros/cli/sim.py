@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 
 from ..engine import simulate
-from ..gaits import GaitFileError
 from .common import CliError, add_run_flags, print_json, run_config_from_args
 
 
@@ -27,11 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = run_config_from_args(args)
-    try:
-        cfg.gait_table()
-    except GaitFileError as exc:
-        raise CliError(str(exc)) from None
+    cfg = run_config_from_args(args)  # validates the gait too
     if args.bag:
         from ..bag.engine_bag import simulate_to_bag
         from ..bag.writer import BagExistsError

@@ -111,3 +111,21 @@ def run_config_from_dict(d: dict) -> RunConfig:
         controller=ControllerConfig(**{k: val for k, val in c.items() if k in ctl_fields}),
         vehicle=VehicleParams(**{k: val for k, val in v.items() if k in veh_fields}),
     )
+
+
+def config_record(cfg: RunConfig, **extra: object) -> dict:
+    """What a bag stores as ``tiltrotor/run_config``: the configuration (``asdict``), the gait
+    table's text and the versions; ``run_config_from_dict`` reads it back."""
+    import sys
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from .. import __version__
+
+    d = asdict(cfg)
+    table = cfg.gait_table()
+    d["gait_table_toml"] = Path(table.path).read_text() if table.path else ""
+    d["tiltrotor_ros_version"] = __version__
+    d["python"] = sys.version.split()[0]
+    d.update(extra)
+    return d

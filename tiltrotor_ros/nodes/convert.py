@@ -36,16 +36,31 @@ def observation_from_odom(
     return stamp, Observation(pos, quat, vb, rates, tuple(rotor_speeds), tuple(tilt))  # type: ignore[arg-type]
 
 
+def odom_message(stamp: int, obs: Observation) -> bytes:
+    """The plant's odometry of an observation (pose in world, twist in base_link)."""
+    return M.odom(stamp, obs.position, obs.orientation, obs.velocity_body, obs.rates_body)
+
+
+def rotor_state_message(stamp: int, rotor_speeds: Sequence[float], rotor_cmd: Sequence[float],
+                        alpha: Sequence[float], alpha_dot: Sequence[float], dt: float) -> bytes:  # fmt: skip
+    """What the plant applies over the step: speeds at the stamp, the ramp rate to the command,
+    the tilt set point."""
+    accel = [(c - o) / dt for c, o in zip(rotor_cmd, rotor_speeds, strict=True)]
+    return M.rotor_state(stamp, rotor_speeds, accel, alpha, alpha_dot)
+
+
 def step_messages(stamp: int, obs: Observation, alpha: Sequence[float], alpha_dot: Sequence[float],
                   ref: RefSample, out: ControlOutput, dt: float) -> list[tuple[str, bytes]]:  # fmt: skip
     """Every contract message of one step, as the graph publishes them (topic, CDR bytes)."""
-    accel = [(c - o) / dt for c, o in zip(out.rotor_cmd, obs.rotor_speeds, strict=True)]
     return [
         (C.CLOCK, M.clock(stamp)),
-        (C.ODOM, M.odom(stamp, obs.position, obs.orientation, obs.velocity_body, obs.rates_body)),
+        (C.ODOM, odom_message(stamp, obs)),
         (C.TILT_SETPOINT, M.tilt_setpoint(stamp, alpha, alpha_dot)),
         (C.REFERENCE, M.reference(stamp, reference_axes(ref))),
         (C.ROTOR_CMD, M.rotor_cmd(stamp, out.rotor_cmd, out.rotor_accel)),
         (C.CONTROLLER_STATUS, M.controller_status(stamp, status_values(out))),
-        (C.ROTOR_STATE, M.rotor_state(stamp, obs.rotor_speeds, accel, alpha, alpha_dot)),
+        (
+            C.ROTOR_STATE,
+            rotor_state_message(stamp, obs.rotor_speeds, out.rotor_cmd, alpha, alpha_dot, dt),
+        ),
     ]

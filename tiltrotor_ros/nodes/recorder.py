@@ -47,10 +47,9 @@ class Recorder(Node):
             self.get_logger().warning(f"dropped an undecodable message on {topic}")
             return
         self.bag.write(topic, stamp, bytes(data))
-        if self.expected and not self.done:
-            counts = self.bag.counts()
-            if all(counts[t] >= self.expected for t in self.handshake):
-                self.done = True
+        # The recording can only be complete when this topic has just reached the expected count.
+        if self.expected and not self.done and self.bag.count(topic) == self.expected:
+            self.done = all(self.bag.count(t) >= self.expected for t in self.handshake)
 
     def close(self) -> None:
         self.bag.close()

@@ -8,18 +8,17 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from msgs_schema.contract import DEFAULT_NAMESPACE
 
-from ..engine.config import RunConfig
+from ..engine.config import RunConfig, config_record
 from ..nodes.parameters import from_run_config, params_yaml
 from .domains import DomainLease
 from .executables import ament_prefix_path, command
@@ -130,7 +129,7 @@ def fly(
         cfg, bag=str(bag), peers=["gait_scheduler", "reference_generator", "controller", "recorder"],
         lookahead=lookahead,
     )  # fmt: skip
-    node_params["recorder"]["run_config"] = json.dumps(_config_record(cfg))
+    node_params["recorder"]["run_config"] = json.dumps(config_record(cfg, engine="ros"))
     node_params["sim_node"]["watchdog_timeout_s"] = float(watchdog_s)
     params_file = logdir / "params.yaml"
     params_file.write_text(params_yaml(node_params, namespace))
@@ -249,16 +248,6 @@ def fly(
             if status == "ok":
                 result.status = "failed"
     return result
-
-
-def _config_record(cfg: RunConfig) -> dict[str, Any]:
-    from .. import __version__
-
-    d = asdict(cfg)
-    d["gait_table_toml"] = Path(cfg.gait_table().path).read_text() if cfg.gait_table().path else ""
-    d["tiltrotor_ros_version"] = __version__
-    d["python"] = sys.version.split()[0]
-    return d
 
 
 def _follow(proc: subprocess.Popen, log, sim: dict, total: float, progress) -> None:
