@@ -3,6 +3,7 @@
 #   ./dev.sh fly    set up and fly the default mission through the ROS 2 graph, record, evaluate
 #   ./dev.sh test   set up and run the test suite (what CI runs)
 #   ./dev.sh lint   ruff check + format check
+#   ./dev.sh bench  set up (with RotorPy) and print the performance figures (bench/*.py)
 set -euo pipefail
 cd "$(dirname "$0")"
 VENV=${TILTROTOR_VENV:-.venv}
@@ -31,13 +32,20 @@ case "$task" in
         "$VENV/bin/python" -m ruff check .
         "$VENV/bin/python" -m pytest "$@"
         ;;
+    bench)
+        setup "ros,bench"
+        for b in engine_vs_rotorpy grid_wall graph_rtf; do
+            echo "== bench/$b.py"
+            "$VENV/bin/python" "bench/$b.py" "$@"
+        done
+        ;;
     lint)
         setup test
         "$VENV/bin/python" -m ruff check .
         "$VENV/bin/python" -m ruff format --check .
         ;;
     *)
-        sed -n '2,6p' "$0"
+        sed -n '2,7p' "$0"
         [ "$task" = help ] || exit 2
         ;;
 esac

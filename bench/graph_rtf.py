@@ -1,11 +1,15 @@
-"""Benchmark: the node graph's real-time factor for a 10 s flight with recording on.
+"""Benchmark: the node graph's real-time factor with recording on, beside its baselines.
 
-    python bench/graph_rtf.py [--duration 10] [--gait trot] [--reference line]
+    python bench/graph_rtf.py [--duration 10] [--short 3] [--gait trot] [--reference line]
 
-Prints the flight's real-time factor (simulated seconds per wall second), steps per second, the
-ratio to this machine's lockstep ceiling measured in the same run (``lockstep_ceiling.py``),
-per-process peak resident memory (from the kernel's rusage of each child), and the bag size
-per simulated second. Figures, not a test.
+In one run: a flight of ``--duration`` simulated seconds through the five processes (plant, gait
+scheduler, reference generator, controller, recorder; lockstep, 1 kHz, nothing dropped), a
+shorter one of ``--short`` seconds, and this machine's lockstep ceiling (``lockstep_ceiling.py``:
+two processes, same middleware, QoS and executor). Prints the real-time factor, steps per
+second and their ratio to the ceiling; per process the CPU time, the CPU per simulated step
+(from the difference of the two flights, so start-up cancels) and the peak resident memory of
+both flights (the growth with flight length); and the bag size per simulated second. Each
+process reports its own rusage at exit. Figures, not a test.
 """
 
 from __future__ import annotations
@@ -13,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import sys
 import tempfile
 from pathlib import Path
@@ -22,50 +25,88 @@ from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.orchestrate import fly
 
 
+def flight(args: argparse.Namespace, duration: float) -> tuple[object, int]:
+    cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=duration)
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "bench"
+        r = fly(cfg, bag, evaluate_bag=True, lookahead=not args.no_lookahead)
+        size = sum(f.stat().st_size for f in bag.iterdir()) if bag.is_dir() else 0
+    if r.status != "ok":
+        raise SystemExit(f"flight of {duration:g} s {r.status}: {r.message}")
+    return r, size
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument(
+        "--short", type=float, default=3.0, help="the second, shorter flight [s] (0: skip)"
+    )
     ap.add_argument("--gait", default="trot")
     ap.add_argument("--reference", default="line")
+    ap.add_argument("--ceiling-seconds", type=float, default=5.0)
     ap.add_argument(
         "--no-lookahead", action="store_true", help="do not pipeline the gait and reference"
     )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=args.duration)
-    with tempfile.TemporaryDirectory() as tmp:
-        bag = Path(tmp) / "bench"
-        r = fly(cfg, bag, evaluate_bag=True, lookahead=not args.no_lookahead)
-        size = sum(f.stat().st_size for f in bag.iterdir())
-    peak_children_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    if not 0 <= args.short < args.duration:
+        ap.error("need 0 <= --short < --duration")
+
+    long, size = flight(args, args.duration)
+    short = flight(args, args.short)[0] if args.short > 0 else None
     sys.path.insert(0, str(Path(__file__).parent))
     from lockstep_ceiling import ceiling
 
-    ceil = ceiling(5.0)
+    ceil = ceiling(args.ceiling_seconds)
+    rate = long.steps / long.wall_time_s
+    procs = {}
+    for name, res in long.processes.items():
+        row: dict[str, object] = {"cpu_s": res["cpu_s"] if res else None}
+        row["peak_rss_mb"] = res["peak_rss_mb"] if res else None
+        s = short.processes.get(name) if short else None
+        if res and s:
+            row["cpu_us_per_step"] = round(
+                (res["cpu_s"] - s["cpu_s"]) / (long.steps - short.steps) * 1e6
+            )
+            row["peak_rss_mb_short"] = s["peak_rss_mb"]
+            row["rss_growth_mb"] = round(res["peak_rss_mb"] - s["peak_rss_mb"], 1)
+        procs[name] = row
+    per_step = [p.get("cpu_us_per_step") for p in procs.values()]
     out = {
-        "status": r.status,
         "duration_s": args.duration,
-        "steps": r.steps,
-        "wall_time_s": round(r.wall_time_s, 3),
-        "rtf": round(r.rtf or 0.0, 3),
-        "steps_per_s": round(r.steps / r.wall_time_s, 1) if r.wall_time_s else None,
-        "bag_bytes_per_sim_s": round(size / args.duration),
-        "largest_child_peak_rss_mb": round(peak_children_kb / 1024, 1),
+        "steps": long.steps,
+        "wall_time_s": round(long.wall_time_s, 3),
+        "rtf": round(long.rtf or 0.0, 3),
+        "steps_per_s": round(rate, 1),
         "lockstep_ceiling_round_trips_per_s": round(ceil, 1),
-        "graph_steps_per_s_over_ceiling": round(r.steps / r.wall_time_s / ceil, 3)
-        if r.wall_time_s
-        else None,
-        "executor": os.environ.get("TILTROTOR_EXECUTOR", "single"),
+        "graph_steps_per_s_over_ceiling": round(rate / ceil, 3),
+        "cpu_us_per_step_all_processes": sum(per_step) if all(per_step) and per_step else None,
+        "bag_bytes_per_sim_s": round(size / args.duration),
+        "executor": os.environ.get("TILTROTOR_EXECUTOR", "direct"),
         "lookahead": not args.no_lookahead,
+        "short_flight_s": args.short,
+        "processes": procs,
     }
     if args.json:
         print(json.dumps(out))
-    else:
-        for k, v in out.items():
-            print(f"{k:28s} {v}")
-    return 0 if r.status == "ok" else 1
+        return 0
+    for k, v in out.items():
+        if k != "processes":
+            print(f"{k:36s} {v}")
+    print(f"\n{'process':20s} {'cpu s':>7s} {'us/step':>8s} {'peak MB':>8s} "
+          f"{'@short':>7s} {'growth':>7s}")  # fmt: skip
+    for name, p in procs.items():
+        print(f"{name:20s} {_f(p.get('cpu_s'), 7, 2)} {_f(p.get('cpu_us_per_step'), 8, 0)} "
+              f"{_f(p.get('peak_rss_mb'), 8, 1)} {_f(p.get('peak_rss_mb_short'), 7, 1)} "
+              f"{_f(p.get('rss_growth_mb'), 7, 1)}")  # fmt: skip
+    return 0
+
+
+def _f(v: object, width: int, digits: int) -> str:
+    return f"{v:{width}.{digits}f}" if isinstance(v, int | float) else f"{'-':>{width}s}"
 
 
 if __name__ == "__main__":

@@ -81,7 +81,7 @@ class Topic:
 
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, "rosgraph_msgs/msg/Clock", "sim_node", (),
-          "simulated time t_k, once per step, before the step's odom"),
+          "simulated time t_k, once per step, right after the step's odom"),
     Topic(ODOM, "nav_msgs/msg/Odometry", "sim_node",
           ("gait_scheduler", "reference_generator", "controller"),
           "state at t_k: pose in 'world' (position [m], orientation body->world), twist in "

@@ -1,8 +1,9 @@
 """The plant node (``ros2 run tiltrotor_ros sim_node``).
 
-It owns simulated time. For each step k it publishes ``/clock`` and ``odom`` at t_k, waits for
+It owns simulated time. For each step k it publishes ``odom`` and ``/clock`` at t_k, waits for
 the ``rotor_cmd`` and ``tilt_setpoint`` stamped t_k (nothing is paced by the wall clock), rejects
-malformed ones, publishes ``rotor_state`` and integrates with the core's ``plant_step``. A
+malformed ones, integrates with the core's ``plant_step``, publishes step k+1's ``odom`` and
+``/clock`` and then step k's ``rotor_state`` (the record of what was applied). A
 watchdog ends the flight with an error naming the silent topic when a step's message does not
 arrive within ``watchdog_timeout_s`` wall seconds. Progress lines ``progress <t> <T>`` go to
 stdout once per simulated second for the orchestrator.
@@ -19,7 +20,13 @@ from rclpy.node import Node
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
-from tiltrotor_ros.core.plant import PlantInputError, check_vector, observe, plant_step
+from tiltrotor_ros.core.plant import (
+    Observation,
+    PlantInputError,
+    check_vector,
+    observe,
+    plant_step,
+)
 from tiltrotor_ros.core.state import initial_state
 from tiltrotor_ros.core.timebase import stamp_of_step, steps_for, time_of
 from tiltrotor_ros.nodes.common import (
@@ -119,11 +126,10 @@ class SimNode(Node):
         per_second = max(1, round(1.0 / dt))
         self.get_logger().info(f"flying {self.steps} steps ({total:g} s simulated)")
         print("started", flush=True)
+        obs = observe(x)
+        self.publish_observation(0, obs)
         for k in range(self.steps):
             stamp = stamp_of_step(k, self.step_ns)
-            obs = observe(x)
-            self.pub_clock.publish(M.clock(stamp))
-            self.pub_odom.publish(odom_message(stamp, obs))
             got = self.wait_for(stamp)
             try:
                 _, cmd, _ = M.decode_rotor_cmd(got[C.ROTOR_CMD])
@@ -135,16 +141,30 @@ class SimNode(Node):
                 raise NodeFailure(
                     f"rejected command at t = {time_of(stamp):.3f} s: {exc}", EXIT_BAD_INPUT
                 ) from None
+            x = plant_step(x, time_of(stamp), cmd, alpha, rate, self.vehicle, dt, p["integrator"])
+            finite = all(math.isfinite(v) for v in x.tolist())
+            # The next step's odom goes out first (the controller waits for it); this step's
+            # rotor_state (for the record only) follows.
+            next_obs = observe(x) if finite and k + 1 < self.steps else None
+            if next_obs is not None:
+                self.publish_observation(k + 1, next_obs)
             self.pub_state.publish(
                 rotor_state_message(stamp, obs.rotor_speeds, cmd, alpha, rate, dt)
             )
-            x = plant_step(x, time_of(stamp), cmd, alpha, rate, self.vehicle, dt, p["integrator"])
-            if not all(math.isfinite(v) for v in x.tolist()):
+            if not finite:
                 raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")
+            obs = next_obs
             if (k + 1) % per_second == 0 or k + 1 == self.steps:
                 print(f"progress {(k + 1) * dt:.3f} {total:.3f}", flush=True)
         self.get_logger().info("flight complete")
         return EXIT_OK
+
+    def publish_observation(self, k: int, obs: Observation) -> None:
+        """``odom`` and ``/clock`` at stamp t_k: step k begins (odom first: the controller
+        waits for it; /clock is for tools, which take it as the latest time)."""
+        stamp = stamp_of_step(k, self.step_ns)
+        self.pub_odom.publish(odom_message(stamp, obs))
+        self.pub_clock.publish(M.clock(stamp))
 
     def close(self) -> None:
         wait_acked([self.pub_clock, self.pub_odom, self.pub_state])

@@ -62,6 +62,38 @@ def test_fly_acceptance_5000_steps_one_message_per_step(flight):
     assert all(n == 5000 for n in counts.values()), counts
 
 
+def test_every_node_reports_its_cpu_time_and_peak_memory(flight):
+    _, s = flight
+    assert set(s["processes"]) == {"sim_node", "gait_scheduler", "reference_generator", "controller",
+                                   "recorder"}  # fmt: skip
+    for name, p in s["processes"].items():
+        assert p is not None, name
+        assert 20 < p["peak_rss_mb"] < 1000 and 0 < p["cpu_s"] < 600, (name, p)
+
+
+def _messages(bag: Path) -> dict[str, dict[int, bytes]]:
+    out: dict[str, dict[int, bytes]] = {}
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            out.setdefault(channel.topic, {})[message.log_time] = bytes(message.data)
+    return out
+
+
+def test_the_unoptimized_graph_records_the_same_bytes(flight, tmp_path):
+    """Old against new: rclpy's SingleThreadedExecutor, no lookahead, no batching (the graph as
+    first built) records, message for message, what the optimized default recorded."""
+    bag, _ = flight
+    plain = tmp_path / "plain"
+    out = cli("fly", *FLAGS, "--duration", "2", "--sup-start", "1", "--bag", str(plain),
+              "--executor", "single", "--no-pipeline", "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    fast, slow = _messages(bag), _messages(plain)
+    assert set(fast) == set(slow) and len(slow) == len(C.TOPICS)
+    for topic, msgs in slow.items():
+        assert len(msgs) == 2000, topic
+        assert all(fast[topic][stamp] == data for stamp, data in msgs.items()), topic
+
+
 def test_graph_and_engine_give_the_same_flight(flight, tmp_path):
     bag, s = flight
     cfg = RunConfig(gait="trot", period_s=1.0, reference="line", duration_s=5.0, sup_start_s=2.0)

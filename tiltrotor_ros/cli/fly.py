@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..nodes.parameters import EXECUTORS
 from .common import CliError, add_run_flags, positive_float, print_json, run_config_from_args
 
 EXIT_FAILED = 1
@@ -34,6 +35,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="S",
         help="wall seconds the plant waits for a step's command before it stops the flight (default 10)",
     )
+    ap.add_argument(
+        "--executor", choices=EXECUTORS, default=None,
+        help="the nodes' executor (default direct; single = rclpy's SingleThreadedExecutor)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--no-pipeline", action="store_true",
+        help="the time-only nodes answer each step only as it comes, and nothing is batched "
+        "(slower; the same numbers)",
+    )  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.set_defaults(func=run)
 
@@ -74,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     progress = _Progress()
     try:
         result = fly(cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite,
-                     watchdog_s=args.watchdog)  # fmt: skip
+                     watchdog_s=args.watchdog, lookahead=not args.no_pipeline,
+                     executor=args.executor)  # fmt: skip
     except FlightError as exc:
         raise CliError(str(exc)) from None
     finally:
@@ -88,6 +99,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"{result.status}: {ev.get('steps', 0)} steps, sup e(t >= {cfg.sup_start_s:g} s) = "
               f"{'n/a' if sup is None else f'{sup:.4f} m'}, real-time factor "
               f"{'n/a' if result.rtf is None else f'{result.rtf:.2f}'}; bag {result.bag}")  # fmt: skip
+        rss = [p["peak_rss_mb"] for p in result.processes.values() if p]
+        if rss:
+            print(f"  nodes: peak RSS {min(rss):.0f}-{max(rss):.0f} MB, CPU "
+                  f"{sum(p['cpu_s'] for p in result.processes.values() if p):.1f} s in all")  # fmt: skip
     if result.message and result.status != "ok":
         print(f"tiltrotor fly: {result.status}: {result.message}", file=sys.stderr)
     if result.status == "interrupted":

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -16,6 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from msgs_schema.contract import TOPIC_BY_NAME, Qos
 
+from . import resources
 from .parameters import NODE_PARAMS
 
 EXIT_OK = 0
@@ -89,19 +91,15 @@ def ros_env_defaults() -> None:
 
 
 def make_executor(kind: str | None = None) -> Any:
-    """The executor the nodes spin: the SingleThreadedExecutor (default) or rclpy's experimental
-    EventsExecutor (``TILTROTOR_EXECUTOR=events``; here it left raw subscriptions unserved)."""
-    kind = kind or os.environ.get("TILTROTOR_EXECUTOR", "single")
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
+    """The executor the nodes spin (``TILTROTOR_EXECUTOR``: direct (default), single, events);
+    see ``executor.py``."""
+    from .executor import make_executor as _make
 
-            return EventsExecutor()
-        except ImportError:
-            pass
-    from rclpy.executors import SingleThreadedExecutor
-
-    return SingleThreadedExecutor()
+    kind = kind or os.environ.get("TILTROTOR_EXECUTOR", "direct")
+    try:
+        return _make(kind)
+    except (ValueError, ImportError) as exc:
+        raise NodeFailure(f"TILTROTOR_EXECUTOR: {exc}", EXIT_BAD_INPUT) from None
 
 
 def run_node(
@@ -125,7 +123,7 @@ def run_node(
         node = factory()
         executor = make_executor()
         executor.add_node(node)
-        code = spin(node) if spin else (executor.spin() or EXIT_OK)
+        code = _profiled(lambda: spin(node) if spin else (executor.spin() or EXIT_OK), node)
     except NodeFailure as exc:
         if node is not None:
             node.get_logger().error(str(exc))
@@ -141,7 +139,50 @@ def run_node(
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        report_resources()
     return code
+
+
+def report_resources() -> None:
+    """One line on stderr with this process's CPU time and peak resident memory (exact, from
+    the kernel); the orchestrator collects it into ``FlightResult.processes``."""
+    print(resources.report_line(), file=sys.stderr, flush=True)
+
+
+def spin_batched(
+    node: Node, period_s: float, niceness: int = 0, done: Callable[[], bool] = lambda: False
+) -> int:
+    """Spin ``node`` until shutdown or ``done()``, sleeping ``period_s`` wall seconds after each
+    wake-up (0: none) so that queued messages are taken in batches, at ``niceness`` above the
+    caller's nice value. Only for nodes off the lockstep's critical path (the recorder; the
+    time-only nodes when they run ahead): neither changes what they publish or record."""
+    if niceness > 0:
+        os.nice(niceness)
+    executor = node.executor
+    # Sleeping only helps an executor that takes everything queued per wake-up; rclpy's own
+    # take one message per spin_once and would fall behind.
+    period_s = period_s if getattr(executor, "drains", False) else 0.0
+    while rclpy.ok() and not done():
+        executor.spin_once(timeout_sec=0.1)
+        if period_s > 0:
+            time.sleep(period_s)
+    return EXIT_OK
+
+
+def _profiled(body: Callable[[], int], node: Node) -> int:
+    """Run ``body``; with ``TILTROTOR_PROFILE=DIR`` under cProfile, stats to ``DIR/<node>.prof``
+    (a developer's view of where a node's time goes: ``python -m pstats DIR/controller.prof``)."""
+    out = os.environ.get("TILTROTOR_PROFILE")
+    if not out:
+        return body()
+    import cProfile
+
+    prof = cProfile.Profile()
+    try:
+        return prof.runcall(body)
+    finally:
+        os.makedirs(out, exist_ok=True)
+        prof.dump_stats(os.path.join(out, f"{node.get_name()}.prof"))
 
 
 def msg_type(name: str) -> Any:

@@ -16,6 +16,7 @@ from .common import (
     contract_subscription,
     declare_parameters,
     run_node,
+    spin_batched,
     wait_acked,
 )
 from .lookahead import Lookahead
@@ -34,7 +35,12 @@ class GaitScheduler(Node):
         super().__init__("gait_scheduler")
         p = declare_parameters(self, "gait_scheduler")
         self.gait = make_gait(p)
-        self.lookahead = Lookahead(p)
+        try:
+            self.lookahead = Lookahead(p)
+        except ValueError as exc:
+            raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
+        self.batch_s = max(0.0, float(p["batch_period_s"]))
+        self.niceness = max(0, int(p["niceness"]))
         self.pub = contract_publisher(self, C.TILT_SETPOINT)
         contract_subscription(self, C.ODOM, self.on_odom)
         self.get_logger().info(
@@ -51,7 +57,7 @@ class GaitScheduler(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(GaitScheduler, args=args)
+    return run_node(GaitScheduler, spin=lambda n: spin_batched(n, n.batch_s, n.niceness), args=args)
 
 
 if __name__ == "__main__":

@@ -6,23 +6,28 @@ from typing import Any
 
 
 class Lookahead:
-    """With lookahead off: the step's own stamp. On: also the next step's, each stamp once,
-    never past the flight's last step."""
+    """With ``lookahead_steps`` = 0: the step's own stamp. With W > 0: every stamp not answered
+    yet up to W steps after the step's, never past the flight's last step, so the controller and
+    the plant find these messages already waiting when their step begins. Each stamp is answered
+    once, in order, with no gaps (a node that handles only some steps still answers them all);
+    a plant restarted from t = 0 therefore needs the time-only nodes restarted too."""
 
     def __init__(self, p: dict[str, Any]) -> None:
-        self.on = bool(p["lookahead"])
+        self.ahead = int(p["lookahead_steps"])
+        if self.ahead < 0:
+            raise ValueError(f"lookahead_steps={self.ahead}: must be >= 0")
         self.step = int(p["step_ns"])
         self.end = int(p["steps"]) * self.step  # first stamp not flown (0: unbounded)
-        self.last = -1
+        self.last: int | None = None
 
     def stamps(self, stamp: int) -> list[int]:
-        if not self.on:
+        if not self.ahead:
             return [stamp]
-        out = [
-            s
-            for s in (stamp, stamp + self.step)
-            if s > self.last and (self.end == 0 or s < self.end)
-        ]
+        first = stamp if self.last is None else self.last + self.step
+        stop = stamp + self.ahead * self.step
+        if self.end:
+            stop = min(stop, self.end - self.step)
+        out = list(range(first, stop + 1, self.step))
         if out:
             self.last = out[-1]
         return out

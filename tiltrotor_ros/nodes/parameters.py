@@ -47,13 +47,22 @@ COMMON = (
 )
 
 # The gait scheduler and the reference generator depend on time only, so they may answer step k
-# with step k+1's message as well: the controller then has both ready when odom(k+1) arrives.
+# with the messages of steps up to k+W as well: the controller and the plant then find them
+# waiting, and these nodes (like the recorder) can wake in batches instead of once per message.
+EXECUTORS = ("direct", "single", "events")  # TILTROTOR_EXECUTOR; see nodes/executor.py
+PIPELINED_LOOKAHEAD_STEPS = 50  # what ``tiltrotor fly`` uses (50 ms of simulated time ahead)
+PIPELINED_BATCH_S = 0.005  # ... and how often the time-only nodes and the recorder wake
+BATCH = Param("batch_period_s", 0.0, "sleep this many wall seconds after each wake-up, so "
+              "queued messages are taken in batches (0: wake per message)")  # fmt: skip
+NICE = Param("niceness", 0, "add this to the process's nice value at start (off the lockstep's "
+             "critical path: let the plant and the controller run first on a busy machine)")  # fmt: skip
+PIPELINED_NICENESS = 5
 PIPELINE = (
-    Param(
-        "lookahead", False, "answer odom(k) with step k+1 as well (pipelining a time-only output)"
-    ),
-    Param("step_ns", DEFAULT_DT_NS, "step [ns], for the lookahead stamp"),
+    Param("lookahead_steps", 0, "answer odom(k) with every stamp up to step k+W (0: only k)"),
+    Param("step_ns", DEFAULT_DT_NS, "step [ns], for the lookahead stamps"),
     Param("steps", 0, "number of steps of the flight: no lookahead past the last (0: unbounded)"),
+    BATCH,
+    NICE,
 )
 
 NODE_PARAMS: dict[str, tuple[Param, ...]] = {
@@ -102,6 +111,8 @@ NODE_PARAMS: dict[str, tuple[Param, ...]] = {
               "finish by itself once every handshake topic holds this many messages (0: until SIGINT)"),
         Param("run_config", "", "JSON of the run configuration, stored in the bag's metadata"),
         Param("chunk_size", 1 << 20, "MCAP chunk size [bytes]"),
+        Param("batch_period_s", PIPELINED_BATCH_S, BATCH.description),
+        NICE,
     ),
 }  # fmt: skip
 
@@ -149,11 +160,16 @@ def _vehicle_values(v: VehicleParams) -> dict[str, Any]:
 def from_run_config(
     cfg: RunConfig, bag: str = "", peers: list[str] | None = None, lookahead: bool = False
 ) -> dict[str, dict[str, Any]]:
-    """Every node's parameters for flying ``cfg`` through the graph (the engine's twin)."""
+    """Every node's parameters for flying ``cfg`` through the graph (the engine's twin); with
+    ``lookahead`` the time-only nodes run ``PIPELINED_LOOKAHEAD_STEPS`` ahead and, with the
+    recorder, wake every ``PIPELINED_BATCH_S`` (results are the same either way)."""
     c = cfg.controller
     common = {"step_ns": cfg.dt_ns, "initial_rotor_speed": cfg.initial_rotor_speed}
     vehicle = _vehicle_values(cfg.vehicle)
-    pipeline = {"lookahead": lookahead, "step_ns": cfg.dt_ns, "steps": cfg.steps}
+    pipeline = {"lookahead_steps": PIPELINED_LOOKAHEAD_STEPS if lookahead else 0,
+                "step_ns": cfg.dt_ns, "steps": cfg.steps,
+                "batch_period_s": PIPELINED_BATCH_S if lookahead else 0.0,
+                "niceness": PIPELINED_NICENESS if lookahead else 0}  # fmt: skip
     out = {
         "sim_node": values("sim_node", {"duration_s": cfg.duration_s, "integrator": cfg.integrator,
                                         **common, **vehicle,
@@ -168,7 +184,8 @@ def from_run_config(
             "max_tilt_ref_rad": c.max_tilt_ref_rad, "singular_threshold": c.singular_threshold,
             "damping": c.damping, "omega_min": c.omega_min, "omega_max": c.omega_max,
             **common, **vehicle}),
-        "recorder": values("recorder", {"bag": bag, "expected_steps": cfg.steps}),
+        "recorder": values("recorder", {"bag": bag, "expected_steps": cfg.steps,
+                                        "niceness": PIPELINED_NICENESS if lookahead else 0}),
     }  # fmt: skip
     return out
 
@@ -201,12 +218,27 @@ def params_yaml(node_params: dict[str, dict[str, Any]], namespace: str) -> str:
     for node, params in node_params.items():
         lines.append(f"{ns}/{node}:")
         lines.append("  ros__parameters:")
-        lines.append("    use_sim_time: true")
+        # The data path takes time from the messages' stamps; the plant publishes /clock for
+        # tools. Off, no node keeps a /clock subscription of its own (one per node per step).
+        lines.append("    use_sim_time: false")
         for k, v in params.items():
             lines.append(f"    {k}: {_yaml_value(v)}")
     return "\n".join(lines) + "\n"
 
 
+EXAMPLE_HEADER = """\
+# Example parameters for every node of the graph (the defaults). Use with
+#   ros2 run tiltrotor_ros <node> --ros-args -r __ns:=/tiltrotor --params-file config/example_params.yaml
+# Generated (a test keeps it current): python -m tiltrotor_ros.nodes.parameters > config/example_params.yaml
+"""
+
+
 def example_yaml() -> str:
-    """The shipped ``config/example_params.yaml`` body: every node's defaults."""
-    return params_yaml(from_run_config(RunConfig(), bag="bags/flight"), "/tiltrotor")
+    """The shipped ``config/example_params.yaml``: every node's defaults."""
+    return EXAMPLE_HEADER + params_yaml(
+        from_run_config(RunConfig(), bag="bags/flight"), "/tiltrotor"
+    )
+
+
+if __name__ == "__main__":
+    print(example_yaml(), end="")

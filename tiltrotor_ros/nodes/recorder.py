@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import signal
 
-import rclpy
 from rclpy.node import Node
 
 from msgs_schema import contract as C
@@ -17,7 +16,14 @@ from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
 
 from ..bag.writer import BagExistsError, BagWriter
-from .common import EXIT_BAD_INPUT, NodeFailure, contract_subscription, declare_parameters, run_node
+from .common import (
+    EXIT_BAD_INPUT,
+    NodeFailure,
+    contract_subscription,
+    declare_parameters,
+    run_node,
+    spin_batched,
+)
 
 
 class Recorder(Node):
@@ -25,6 +31,8 @@ class Recorder(Node):
         super().__init__("recorder")
         p = declare_parameters(self, "recorder")
         self.expected = int(p["expected_steps"])
+        self.batch_s = max(0.0, float(p["batch_period_s"]))
+        self.niceness = max(0, int(p["niceness"]))
         meta = {"run_config": p["run_config"]} if p["run_config"] else {}
         try:
             self.bag = BagWriter.create(p["bag"], namespace=self.get_namespace(), chunk_size=int(p["chunk_size"]),
@@ -62,9 +70,9 @@ def _spin(node: Recorder) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
-    while rclpy.ok() and not node.done:
-        node.executor.spin_once(timeout_sec=0.1)
-    return 0
+    # Off the lockstep's critical path: wake at most every batch_period_s and take what has
+    # arrived (reliable keep-all queues hold it), instead of waking once per message.
+    return spin_batched(node, node.batch_s, node.niceness, done=lambda: node.done)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -19,7 +19,8 @@ from typing import Any
 from msgs_schema.contract import DEFAULT_NAMESPACE
 
 from ..engine.config import RunConfig, config_record
-from ..nodes.parameters import from_run_config, params_yaml
+from ..nodes import resources
+from ..nodes.parameters import EXECUTORS, from_run_config, params_yaml
 from .domains import DomainLease
 from .executables import ament_prefix_path, command
 
@@ -48,6 +49,8 @@ class FlightResult:
     message: str = ""
     evaluation: dict[str, Any] = field(default_factory=dict)
     logs: str = ""
+    # Per node: {"cpu_s", "peak_rss_mb"} as the process reported at exit (None: it could not).
+    processes: dict[str, dict[str, float] | None] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         ev = self.evaluation
@@ -63,6 +66,7 @@ class FlightResult:
             "domain_id": self.domain_id,
             "exit_codes": self.exit_codes,
             "message": self.message,
+            "processes": self.processes,
             "evaluation": ev,
         }
 
@@ -113,10 +117,16 @@ def fly(
     on_started: Callable[[dict[str, subprocess.Popen]], None] | None = None,
     watchdog_s: float = 10.0,
     lookahead: bool = True,
+    executor: str | None = None,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
+    ``lookahead``: pipeline the time-only nodes and batch them and the recorder off the critical
+    path (``from_run_config``); ``executor``: the nodes' executor (``EXECUTORS``; default: the
+    environment's ``TILTROTOR_EXECUTOR`` or direct). Neither changes the numbers.
     Raises FlightError for problems before any node starts (bag exists, no free domain)."""
+    if executor is not None and executor not in EXECUTORS:
+        raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
     bag = Path(bag).resolve()
     if bag.exists() and any(bag.iterdir()):
         if not overwrite:
@@ -151,6 +161,8 @@ def fly(
     failure = ""
     with DomainLease(domain_id) as lease:
         env = child_env(lease.id)
+        if executor is not None:
+            env["TILTROTOR_EXECUTOR"] = executor
         try:
             for name in START_ORDER:
                 argv = [
@@ -196,9 +208,8 @@ def fly(
             reader.join(timeout=2.0)
             sim["ended"] = sim["ended"] or time.monotonic()
             if not failure:
-                # The recorder finishes by itself once it holds every step.
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    procs["recorder"].wait(timeout=30.0)
+                # The recorder finishes by itself once it holds every step; wait while it writes.
+                _wait_while_writing(procs["recorder"], bag)
         finally:
             codes: dict[str, int | None] = {}
             for name in STOP_ORDER:
@@ -222,6 +233,7 @@ def fly(
         status=status, bag=str(bag), domain_id=domain, exit_codes=codes, steps=0,
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
         message=failure, logs=str(logdir),
+        processes={n: _resources(logdir / f"{n}.log") for n in procs},
     )  # fmt: skip
     if bag.is_dir() and list(bag.glob("*.mcap")):
         from ..bag.repair import needs_recovery, recover
@@ -243,6 +255,13 @@ def fly(
         try:
             result.evaluation = evaluate(read_flight(bag), cfg.sup_start_s)
             result.steps = result.evaluation["steps"]
+            short = {t: n for t, n in _bag_counts(bag).items() if n != cfg.steps}
+            if result.status == "ok" and (short or result.steps != cfg.steps):  # never silent
+                result.status = "failed"
+                result.message = f"the bag is incomplete ({cfg.steps} steps flown): " + (
+                    ", ".join(f"{t} {n}" for t, n in sorted(short.items()))
+                    or f"{result.steps} steps of odom"
+                )
         except BagError as exc:
             result.message = (result.message + "; " if result.message else "") + str(exc)
             if status == "ok":
@@ -273,12 +292,49 @@ def _follow(proc: subprocess.Popen, log, sim: dict, total: float, progress) -> N
             log.flush()
 
 
+def _bag_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic from the bag's summary (empty if it has none)."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(next(bag.glob("*.mcap")), "rb") as f:
+            summary = make_reader(f).get_summary()
+    except Exception:  # no summary (a recovered bag): the evaluation's step count decides
+        return {}
+    if summary is None or summary.statistics is None:
+        return {}
+    counts = summary.statistics.channel_message_counts
+    return {ch.topic: counts.get(cid, 0) for cid, ch in summary.channels.items()}
+
+
+RECORDER_STALL_S = 15.0  # the recorder is given up on after this long without writing
+
+
+def _wait_while_writing(recorder: subprocess.Popen, bag: Path) -> None:
+    """Wait for the recorder to finish by itself, as long as its bag keeps growing."""
+    last, since = -1, time.monotonic()
+    while recorder.poll() is None and time.monotonic() - since < RECORDER_STALL_S:
+        size = sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.is_dir() else 0
+        if size != last:
+            last, since = size, time.monotonic()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            recorder.wait(timeout=0.5)
+
+
+def _resources(log: Path) -> dict[str, float] | None:
+    try:
+        return resources.parse(log.read_text(errors="replace"))
+    except OSError:
+        return None
+
+
 def _last_error(log: Path) -> str:
     """The last error line a node logged (for the one-line failure message)."""
     try:
         lines = log.read_text(errors="replace").strip().splitlines()
     except OSError:
         return "no log"
+    lines = [ln for ln in lines if not ln.startswith(resources.TAG)]
     for line in reversed(lines):
         if "ERROR" in line or "Error" in line or "error:" in line:
             return line.strip()[-300:]

@@ -1,0 +1,33 @@
+"""The nodes' parameter sets: the shipped example file is current; fly's pipelining settings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tiltrotor_ros.engine import RunConfig
+from tiltrotor_ros.nodes.parameters import (
+    PIPELINED_BATCH_S,
+    PIPELINED_LOOKAHEAD_STEPS,
+    example_yaml,
+    from_run_config,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_shipped_example_params_file_is_generated_from_the_defaults():
+    shipped = (ROOT / "config" / "example_params.yaml").read_text()
+    assert shipped == example_yaml(), "regenerate: python -m tiltrotor_ros.nodes.parameters"
+
+
+def test_only_fly_pipelines_the_time_only_nodes():
+    cfg = RunConfig(duration_s=2.0)
+    plain = from_run_config(cfg)
+    piped = from_run_config(cfg, lookahead=True)
+    for node in ("gait_scheduler", "reference_generator"):
+        assert plain[node]["lookahead_steps"] == 0 and plain[node]["batch_period_s"] == 0.0
+        assert piped[node]["lookahead_steps"] == PIPELINED_LOOKAHEAD_STEPS
+        assert piped[node]["batch_period_s"] == PIPELINED_BATCH_S
+        assert piped[node]["steps"] == 2000  # never past the flight's last step
+    # The lockstep pair never sleeps: nothing there may wait on the wall clock.
+    assert "batch_period_s" not in piped["sim_node"] and "batch_period_s" not in piped["controller"]

@@ -1,0 +1,71 @@
+"""The nodes' DirectExecutor: same callbacks as rclpy's executor, services still answered."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from .conftest import rclpy
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture
+def ctx(domain):
+    c = rclpy.Context()
+    rclpy.init(context=c, domain_id=domain)
+    yield c
+    rclpy.shutdown(context=c)
+
+
+def test_raw_typed_and_with_info_callbacks_and_parameter_services(ctx):
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from tiltrotor_ros.nodes.executor import DirectExecutor
+
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    node = rclpy.create_node("served", context=ctx)
+    node.declare_parameter("answer", 42)
+    got: dict[str, list] = {"raw": [], "typed": [], "info": []}
+    node.create_subscription(String, "chat", got["raw"].append, qos, raw=True)
+    node.create_subscription(String, "chat", lambda m: got["typed"].append(m.data), qos)
+    node.create_subscription(String, "chat", lambda m, info: got["info"].append(info), qos)
+    ex = DirectExecutor(context=ctx)
+    ex.add_node(node)
+
+    other = rclpy.create_node("client", context=ctx)
+    pub = other.create_publisher(String, "chat", qos)
+    cli = other.create_client(GetParameters, "/served/get_parameters")
+    helper = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    helper.add_node(other)
+    end = time.monotonic() + 20
+    while (
+        pub.get_subscription_count() < 3 or not cli.service_is_ready()
+    ) and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+        helper.spin_once(timeout_sec=0.0)
+    assert pub.get_subscription_count() == 3 and cli.service_is_ready()
+
+    for i in range(50):  # a burst: queued, then taken in one wake-up per subscription
+        pub.publish(String(data=f"m{i}"))
+    future = cli.call_async(GetParameters.Request(names=["answer"]))
+    end = time.monotonic() + 20
+    while (len(got["typed"]) < 50 or not future.done()) and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+        helper.spin_once(timeout_sec=0.0)
+    assert got["typed"] == [f"m{i}" for i in range(50)]  # in order, none lost
+    assert len(got["raw"]) == 50 and all(isinstance(b, bytes) for b in got["raw"])
+    assert len(got["info"]) == 50 and all("source_timestamp" in i for i in got["info"])
+    assert future.done() and future.result().values[0].integer_value == 42
+    other.destroy_node()
+    node.destroy_node()
+
+
+def test_unknown_executor_names_the_choices():
+    from tiltrotor_ros.nodes.executor import make_executor
+
+    with pytest.raises(ValueError, match="direct, single, events"):
+        make_executor("fast")

@@ -1,0 +1,42 @@
+"""A node's resource report: one stderr line at exit, parsed back by the orchestrator (ROS-free).
+
+    [resources] cpu_s=3.214 peak_rss_mb=72.4
+
+CPU time (user + system) comes from the kernel's rusage of the process itself and the peak
+resident set size from ``VmHWM`` in ``/proc/self/status`` (the high-water mark of this program's
+address space), so both are exact, not sampled. ``ru_maxrss`` is only the fallback off Linux: it
+keeps the high-water mark from before ``exec``, i.e. the size of the process that forked us.
+"""
+
+from __future__ import annotations
+
+import re
+import resource
+
+TAG = "[resources]"
+_LINE = re.compile(r"\[resources\] cpu_s=([0-9.]+) peak_rss_mb=([0-9.]+)")
+
+
+def peak_rss_kb() -> int:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+def report_line() -> str:
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    return f"{TAG} cpu_s={ru.ru_utime + ru.ru_stime:.3f} peak_rss_mb={peak_rss_kb() / 1024:.1f}"
+
+
+def parse(text: str) -> dict[str, float] | None:
+    """The last report in a node's log, or None (a process killed before it could report)."""
+    found = _LINE.findall(text)
+    if not found:
+        return None
+    cpu, rss = found[-1]
+    return {"cpu_s": float(cpu), "peak_rss_mb": float(rss)}
