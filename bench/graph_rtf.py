@@ -48,8 +48,9 @@ def main() -> int:
     ap.add_argument("--reference", default="line")
     ap.add_argument("--ceiling-seconds", type=float, default=5.0)
     ap.add_argument(
-        "--no-lookahead", action="store_true", help="do not pipeline the gait and reference"
-    )
+        "--no-pipeline", "--no-lookahead", dest="no_lookahead", action="store_true",
+        help="no lookahead, batching or niceness (what `fly --no-pipeline` does)",
+    )  # fmt: skip
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if not 0 <= args.short < args.duration:
@@ -86,7 +87,7 @@ def main() -> int:
         "cpu_us_per_step_all_processes": sum(per_step) if all(per_step) and per_step else None,
         "bag_bytes_per_sim_s": round(size / args.duration),
         "executor": os.environ.get("TILTROTOR_EXECUTOR", "direct"),
-        "lookahead": not args.no_lookahead,
+        "pipeline": not args.no_lookahead,
         "short_flight_s": args.short,
         "processes": procs,
     }

@@ -69,3 +69,32 @@ def test_unknown_executor_names_the_choices():
 
     with pytest.raises(ValueError, match="direct, single, events"):
         make_executor("fast")
+
+
+def test_subscriptions_created_or_destroyed_while_spinning(ctx):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from tiltrotor_ros.nodes.executor import DirectExecutor
+
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    node = rclpy.create_node("changing", context=ctx)
+    ex = DirectExecutor(context=ctx)
+    ex.add_node(node)
+    first: list[str] = []
+    sub = node.create_subscription(String, "a", lambda m: first.append(m.data), qos)
+    ex.spin_once(timeout_sec=0.01)
+    node.destroy_subscription(sub)  # its handle is in the executor's list: must not crash
+    ex.spin_once(timeout_sec=0.01)
+    later: list[str] = []
+    node.create_subscription(String, "b", lambda m: later.append(m.data), qos)  # after add_node
+    pub = node.create_publisher(String, "b", qos)
+    end = time.monotonic() + 20
+    while pub.get_subscription_count() < 1 and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    pub.publish(String(data="hello"))
+    end = time.monotonic() + 5
+    while not later and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    assert later == ["hello"] and first == []
+    node.destroy_node()

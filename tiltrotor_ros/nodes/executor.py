@@ -10,7 +10,10 @@ few microseconds). ``DirectExecutor`` keeps rclpy's semantics for everything but
   conditions, then takes every message that is ready (in arrival order per topic) and calls the
   subscription's callback with it, as rclpy would (raw subscriptions get the serialized bytes);
 - services (parameters), timers and QoS events still go through rclpy's own path, served at
-  least every ``SERVICE_PERIOD_S`` wall seconds, so ``ros2 param`` and friends keep working.
+  least every ``SERVICE_PERIOD_S`` wall seconds, so ``ros2 param`` and friends keep working;
+- the subscription list is refreshed on ``add_node``, at each of those passes, and when a
+  subscription turns out destroyed (one created later waits at most that period; its messages
+  queue meanwhile).
 
 Selectable: ``TILTROTOR_EXECUTOR=direct`` (default), ``single`` (rclpy's SingleThreadedExecutor)
 or ``events`` (rclpy's experimental EventsExecutor; here it left raw subscriptions unserved).
@@ -22,6 +25,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
@@ -67,6 +71,15 @@ class DirectExecutor(SingleThreadedExecutor):
         self._by_pointer = {e[0].pointer: e for e in self._subs}
         self._wait_set = _rclpy.WaitSet(len(subs), 2, 0, 0, 0, 0, self._context.handle)
 
+    def _fill(self) -> Any:
+        ws = self._wait_set
+        ws.clear_entities()
+        for handle, *_ in self._subs:
+            ws.add_subscription(handle)
+        ws.add_guard_condition(self._guard.handle)
+        ws.add_guard_condition(self._sigint_gc.handle)
+        return ws
+
     def spin_once(self, timeout_sec: float | None = None) -> None:
         now = time.monotonic()
         if now >= self._next_service:
@@ -75,12 +88,12 @@ class DirectExecutor(SingleThreadedExecutor):
             self._refresh()  # a node created or destroyed a subscription
         if timeout_sec is None or timeout_sec < 0 or timeout_sec > self.SERVICE_PERIOD_S:
             timeout_sec = self.SERVICE_PERIOD_S
-        ws = self._wait_set
-        ws.clear_entities()
-        for handle, *_ in self._subs:
-            ws.add_subscription(handle)
-        ws.add_guard_condition(self._guard.handle)
-        ws.add_guard_condition(self._sigint_gc.handle)
+        try:
+            ws = self._fill()
+        except (InvalidHandle, _rclpy.RCLError):  # a subscription destroyed since the refresh
+            self._key = None
+            self._refresh()
+            ws = self._fill()
         ws.wait(int(timeout_sec * 1e9))
         if self._is_shutdown:
             return
