@@ -25,15 +25,11 @@ PACE_S = 0.0003
 
 
 def _init(domain: int, name: str):
-    import rclpy
+    """rclpy, a node and the nodes' executor on ``domain`` (as the ceiling bench makes them)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from lockstep_ceiling import _node
 
-    from tiltrotor_ros.nodes.common import make_executor
-
-    rclpy.init(domain_id=domain)
-    node = rclpy.create_node(name)
-    ex = make_executor()
-    ex.add_node(node)
-    return rclpy, node, ex
+    return _node(domain, name)
 
 
 def reader(domain: int, readers: int, messages: int) -> None:

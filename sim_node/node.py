@@ -55,6 +55,9 @@ class SimNode(Node):
         self.step_ns = int(p["step_ns"])
         if self.step_ns <= 0 or not (float(p["duration_s"]) > 0):
             raise NodeFailure("need step_ns > 0 and duration_s > 0", EXIT_BAD_INPUT)
+        for name in ("watchdog_timeout_s", "startup_timeout_s"):
+            if not (math.isfinite(float(p[name])) and float(p[name]) > 0):
+                raise NodeFailure(f"{name}={p[name]!r}: must be finite and > 0", EXIT_BAD_INPUT)
         self.steps = steps_for(float(p["duration_s"]), self.step_ns)
         self.pub_clock = contract_publisher(self, C.CLOCK)
         self.pub_odom = contract_publisher(self, C.ODOM)

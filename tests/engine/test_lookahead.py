@@ -20,9 +20,13 @@ def test_without_lookahead_the_step_is_answered_as_is():
     assert [la.stamps(s) for s in (0, 777, 5)] == [[0], [777], [5]]
 
 
-def test_negative_lookahead_is_refused():
+def test_negative_lookahead_zero_step_or_negative_steps_are_refused():
     with pytest.raises(ValueError, match="lookahead_steps"):
         Lookahead({"lookahead_steps": -1, "step_ns": 10, "steps": 4})
+    with pytest.raises(ValueError, match="step_ns"):
+        Lookahead({"lookahead_steps": 3, "step_ns": 0, "steps": 4})
+    with pytest.raises(ValueError, match="steps"):
+        Lookahead({"lookahead_steps": 3, "step_ns": 10, "steps": -1})
 
 
 @given(

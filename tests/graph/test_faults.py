@@ -12,6 +12,8 @@ import threading
 import time
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
@@ -177,6 +179,49 @@ def test_a_malformed_parameter_file_is_one_line_and_exit_2(domain, tmp_path):
             if "cannot start:" in ln or "parameter period_s" in ln
         ]
         assert len(ours) == 1 and "Traceback" not in out.stderr, out.stderr
+
+
+_BAD = st.one_of(
+    st.sampled_from([-1, 0, -1.0e9, 0.0, float("nan"), float("inf"), True, "", "x", [], [1.0],
+                     [float("nan")] * 3, ["a", "b"]]),
+    st.text(max_size=4), st.integers(-(2**40), 2**40), st.floats(allow_nan=True),
+)  # fmt: skip
+_NODES = ("gait_scheduler", "reference_generator", "controller", "recorder", "sim_node")
+
+
+@settings(
+    max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(kind=st.sampled_from(_NODES), data=st.data())
+def test_any_bad_parameter_is_refused_in_one_line_or_flown(domain, tmp_path, kind, data):
+    """One parameter of one node set to an arbitrary (mostly wrong) value: the node either
+    refuses it (exit 2, an error line, no traceback) or runs (then SIGINT ends it with 0)."""
+    from tiltrotor_ros.nodes.parameters import NODE_PARAMS, params_yaml, values
+    from tiltrotor_ros.orchestrate.executables import command
+    from tiltrotor_ros.orchestrate.flight import child_env
+
+    name = data.draw(st.sampled_from([p.name for p in NODE_PARAMS[kind]]), label="parameter")
+    value = data.draw(_BAD, label="value")
+    params = values(
+        kind, {"bag": str(tmp_path / f"bag_{time.monotonic_ns()}")} if kind == "recorder" else {}
+    )
+    params[name] = value
+    f = tmp_path / f"p_{time.monotonic_ns()}.yaml"
+    f.write_text(params_yaml({kind: params}, "/tiltrotor"))
+    argv = [*command(kind), "--ros-args", "-r", "__ns:=/tiltrotor", "--params-file", str(f)]
+    p = subprocess.Popen(argv, env=child_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         text=True, cwd=tmp_path)  # fmt: skip
+    try:
+        p.wait(timeout=4.0)
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGINT)  # accepted: it is running
+        _, err = p.communicate(timeout=20)
+        assert p.returncode == 0, err
+        return
+    err = p.stderr.read() if p.stderr else ""
+    assert "Traceback" not in err, err
+    assert p.returncode == 2, err
+    assert any("ERROR" in ln for ln in err.splitlines()), err
 
 
 def test_stray_traffic_on_the_default_domain_changes_nothing(tmp_path):

@@ -75,6 +75,10 @@ class PositionGains:
     kp: float = 0.25
     kd: float = 1.5
 
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.kp) and math.isfinite(self.kd)):
+            raise ValueError(f"position gains must be finite, got kp={self.kp!r}, kd={self.kd!r}")
+
 
 @dataclass(frozen=True)
 class ControllerConfig:
@@ -116,8 +120,15 @@ class ControllerConfig:
             )
         if self.attitude_ff not in ("none", "rate"):
             raise ValueError(f"attitude_ff must be 'none' or 'rate', got {self.attitude_ff!r}")
-        if not (self.dt > 0 and 0 <= self.omega_min < self.omega_max):
-            raise ValueError("need dt > 0 and 0 <= omega_min < omega_max")
+        if not (self.dt > 0 and 0 <= self.omega_min < self.omega_max < math.inf):
+            raise ValueError("need dt > 0 and 0 <= omega_min < omega_max (finite)")
+        if not (0 < self.max_tilt_ref_rad < math.inf):
+            raise ValueError(
+                f"max_tilt_ref_rad must be finite and > 0, got {self.max_tilt_ref_rad!r}"
+            )
+        for name in ("singular_threshold", "damping"):
+            if not (0 <= getattr(self, name) < math.inf):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ s^3 + c2 s^2 + c1 s + c0 = 0, where (c2, c1, c0) depends on the *reading*:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -35,6 +36,12 @@ class GainTable:
     k1: Vec4 = (1.0, 1.0, 1.0, 10.0)
     k2: Vec4 = (10.0, 10.0, 1.0, 5.0)
     k3: Vec4 = (50.0, 50.0, 1.0, 10.0)
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2", "k3"):
+            v = getattr(self, name)
+            if len(v) != 4 or not all(math.isfinite(x) for x in v):
+                raise ValueError(f"GainTable.{name} must be four finite values, got {v!r}")
 
 
 PAPER_GAINS = GainTable()

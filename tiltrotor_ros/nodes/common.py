@@ -18,6 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from msgs_schema.contract import TOPIC_BY_NAME, Qos
 
 from . import resources
+from .lookahead import Lookahead
 from .parameters import NODE_PARAMS
 
 EXIT_OK = 0
@@ -120,7 +121,10 @@ def run_node(
     node = None
     code = EXIT_OK
     try:
-        node = factory()
+        try:
+            node = factory()
+        except (ValueError, TypeError) as exc:  # a parameter value the core refuses
+            raise NodeFailure(f"bad parameters: {exc}", EXIT_BAD_INPUT) from None
         executor = make_executor()
         executor.add_node(node)
         code = _profiled(lambda: spin(node) if spin else (executor.spin() or EXIT_OK), node)
@@ -167,6 +171,24 @@ def spin_batched(
         if period_s > 0:
             time.sleep(period_s)
     return EXIT_OK
+
+
+class Batching:
+    """How a node off the critical path spins (parameters ``batch_period_s``, ``niceness``)."""
+
+    def __init__(self, p: dict[str, Any]) -> None:
+        self.period_s = max(0.0, float(p["batch_period_s"]))
+        self.niceness = max(0, int(p["niceness"]))
+
+    def spin(self, node: Node, done: Callable[[], bool] = lambda: False) -> int:
+        return spin_batched(node, self.period_s, self.niceness, done)
+
+
+def lookahead_from(p: dict[str, Any]) -> Lookahead:
+    try:
+        return Lookahead(p)
+    except ValueError as exc:
+        raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
 
 
 def _profiled(body: Callable[[], int], node: Node) -> int:

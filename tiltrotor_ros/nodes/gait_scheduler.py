@@ -11,15 +11,15 @@ from ..core.timebase import time_of
 from ..gaits import Gait, GaitFileError, load_gait, load_gait_file
 from .common import (
     EXIT_BAD_INPUT,
+    Batching,
     NodeFailure,
     contract_publisher,
     contract_subscription,
     declare_parameters,
+    lookahead_from,
     run_node,
-    spin_batched,
     wait_acked,
 )
-from .lookahead import Lookahead
 
 
 def make_gait(p: dict) -> Gait:
@@ -35,12 +35,8 @@ class GaitScheduler(Node):
         super().__init__("gait_scheduler")
         p = declare_parameters(self, "gait_scheduler")
         self.gait = make_gait(p)
-        try:
-            self.lookahead = Lookahead(p)
-        except ValueError as exc:
-            raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
-        self.batch_s = max(0.0, float(p["batch_period_s"]))
-        self.niceness = max(0, int(p["niceness"]))
+        self.lookahead = lookahead_from(p)
+        self.batching = Batching(p)
         self.pub = contract_publisher(self, C.TILT_SETPOINT)
         contract_subscription(self, C.ODOM, self.on_odom)
         self.get_logger().info(
@@ -57,7 +53,7 @@ class GaitScheduler(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(GaitScheduler, spin=lambda n: spin_batched(n, n.batch_s, n.niceness), args=args)
+    return run_node(GaitScheduler, spin=lambda n: n.batching.spin(n), args=args)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,10 @@ class Lookahead:
         if self.ahead < 0:
             raise ValueError(f"lookahead_steps={self.ahead}: must be >= 0")
         self.step = int(p["step_ns"])
+        if self.ahead and self.step <= 0:
+            raise ValueError(f"step_ns={self.step}: must be > 0 with lookahead_steps > 0")
+        if int(p["steps"]) < 0:
+            raise ValueError(f"steps={p['steps']}: must be >= 0 (0: unbounded)")
         self.end = int(p["steps"]) * self.step  # first stamp not flown (0: unbounded)
         self.last: int | None = None
 

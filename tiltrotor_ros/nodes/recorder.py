@@ -18,11 +18,11 @@ from msgs_schema.cdr import CdrError
 from ..bag.writer import BagExistsError, BagWriter
 from .common import (
     EXIT_BAD_INPUT,
+    Batching,
     NodeFailure,
     contract_subscription,
     declare_parameters,
     run_node,
-    spin_batched,
 )
 
 
@@ -31,8 +31,7 @@ class Recorder(Node):
         super().__init__("recorder")
         p = declare_parameters(self, "recorder")
         self.expected = int(p["expected_steps"])
-        self.batch_s = max(0.0, float(p["batch_period_s"]))
-        self.niceness = max(0, int(p["niceness"]))
+        self.batching = Batching(p)
         meta = {"run_config": p["run_config"]} if p["run_config"] else {}
         try:
             self.bag = BagWriter.create(p["bag"], namespace=self.get_namespace(), chunk_size=int(p["chunk_size"]),
@@ -72,7 +71,7 @@ def _spin(node: Recorder) -> int:
     signal.signal(signal.SIGTERM, on_term)
     # Off the lockstep's critical path: wake at most every batch_period_s and take what has
     # arrived (reliable keep-all queues hold it), instead of waking once per message.
-    return spin_batched(node, node.batch_s, node.niceness, done=lambda: node.done)
+    return node.batching.spin(node, done=lambda: node.done)
 
 
 def main(args: list[str] | None = None) -> int:

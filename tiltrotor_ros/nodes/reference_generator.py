@@ -10,17 +10,15 @@ from msgs_schema import messages as M
 from ..core.references import make_reference
 from ..core.timebase import time_of
 from .common import (
-    EXIT_BAD_INPUT,
-    NodeFailure,
+    Batching,
     contract_publisher,
     contract_subscription,
     declare_parameters,
+    lookahead_from,
     run_node,
-    spin_batched,
     wait_acked,
 )
 from .convert import reference_axes
-from .lookahead import Lookahead
 
 
 class ReferenceGenerator(Node):
@@ -28,12 +26,8 @@ class ReferenceGenerator(Node):
         super().__init__("reference_generator")
         p = declare_parameters(self, "reference_generator")
         self.ref = make_reference(p["reference"])
-        try:
-            self.lookahead = Lookahead(p)
-        except ValueError as exc:
-            raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
-        self.batch_s = max(0.0, float(p["batch_period_s"]))
-        self.niceness = max(0, int(p["niceness"]))
+        self.lookahead = lookahead_from(p)
+        self.batching = Batching(p)
         self.pub = contract_publisher(self, C.REFERENCE)
         contract_subscription(self, C.ODOM, self.on_odom)
         self.get_logger().info(f"reference {self.ref.name}")
@@ -47,9 +41,7 @@ class ReferenceGenerator(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(
-        ReferenceGenerator, spin=lambda n: spin_batched(n, n.batch_s, n.niceness), args=args
-    )
+    return run_node(ReferenceGenerator, spin=lambda n: n.batching.spin(n), args=args)
 
 
 if __name__ == "__main__":
