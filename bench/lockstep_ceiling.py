@@ -47,8 +47,11 @@ def answer(domain: int) -> None:
         ex.spin()
 
 
-def ceiling(seconds: float = 5.0) -> float:
-    """Round trips per second of the two-process loop."""
+def ceiling(seconds: float = 5.0, executor: str | None = None) -> float:
+    """Round trips per second of the two-process loop (``executor``: as ``TILTROTOR_EXECUTOR``,
+    default the nodes' default)."""
+    if executor is not None:
+        os.environ["TILTROTOR_EXECUTOR"] = executor  # this process and the answering one
     from nav_msgs.msg import Odometry
 
     from msgs_schema import messages as M
@@ -94,13 +97,15 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--executor", choices=("direct", "single", "events"), default=None,
+                    help="both processes' executor (default: the nodes' default, direct)")  # fmt: skip
     ap.add_argument("--answer", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if args.answer is not None:
         answer(args.answer)
         return 0
-    rate = ceiling(args.seconds)
+    rate = ceiling(args.seconds, args.executor)
     print(
         json.dumps({"round_trips_per_s": round(rate, 1)})
         if args.json
