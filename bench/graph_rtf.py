@@ -8,8 +8,9 @@ shorter one of ``--short`` seconds, and this machine's lockstep ceiling (``locks
 two processes, same middleware, QoS and executor). Prints the real-time factor, steps per
 second and their ratio to the ceiling; per process the CPU time, the CPU per simulated step
 (from the difference of the two flights, so start-up cancels) and the peak resident memory of
-both flights (the growth with flight length); and the bag size per simulated second. Each
-process reports its own rusage at exit. Figures, not a test.
+both flights (the growth with flight length); the bag size per simulated second; and the bound
+that CPU alone puts on the graph (cores / CPU per step: the rate with every core busy all the
+time) beside the ceiling. Each process reports its own rusage at exit. Figures, not a test.
 """
 
 from __future__ import annotations
@@ -76,6 +77,10 @@ def main() -> int:
             row["rss_growth_mb"] = round(res["peak_rss_mb"] - s["peak_rss_mb"], 1)
         procs[name] = row
     per_step = [p.get("cpu_us_per_step") for p in procs.values()]
+    total = sum(per_step) if per_step and all(per_step) else None  # type: ignore[arg-type]
+    cores = (
+        len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    )
     out = {
         "duration_s": args.duration,
         "steps": long.steps,
@@ -84,7 +89,11 @@ def main() -> int:
         "steps_per_s": round(rate, 1),
         "lockstep_ceiling_round_trips_per_s": round(ceil, 1),
         "graph_steps_per_s_over_ceiling": round(rate / ceil, 3),
-        "cpu_us_per_step_all_processes": sum(per_step) if all(per_step) and per_step else None,
+        "cpu_us_per_step_all_processes": total,
+        # Even with every core busy all the time the graph could not step faster than this:
+        "cpu_bound_steps_per_s": round(cores * 1e6 / total) if total else None,
+        "cpu_bound_over_ceiling": round(cores * 1e6 / total / ceil, 3) if total else None,
+        "cores": cores,
         "bag_bytes_per_sim_s": round(size / args.duration),
         "executor": os.environ.get("TILTROTOR_EXECUTOR", "direct"),
         "pipeline": not args.no_lookahead,
