@@ -3,8 +3,8 @@
 rclpy's ``SingleThreadedExecutor`` rebuilds its wait set, allocates a timeout timer and wraps each
 callback in a task on every ``spin_once``, and runs one callback per wake-up. At 1 kHz lockstep
 with ~14 message takes per step that bookkeeping, not the model or the middleware, is where the
-graph's time went (measured: ~0.8 ms of CPU per step in the gait scheduler, whose own work is a
-few microseconds). ``DirectExecutor`` keeps rclpy's semantics for everything but subscriptions:
+graph's time went (measured: ~0.8 ms of CPU per step in the gait scheduler, whose own work is
+a few tens of microseconds). ``DirectExecutor`` keeps rclpy's semantics for everything but subscriptions:
 
 - each ``spin_once`` waits on the nodes' subscriptions and the executor's and SIGINT guard
   conditions, then takes every message that is ready (in arrival order per topic) and calls the
@@ -37,7 +37,7 @@ MAX_TAKES_PER_WAKE = 64  # per subscription, so one busy topic cannot starve the
 
 class DirectExecutor(SingleThreadedExecutor):
     SERVICE_PERIOD_S = 0.1
-    drains = True  # each spin_once takes every queued message (see spin_batched)
+    drains = True  # each spin_once takes what is queued, up to MAX_TAKES_PER_WAKE per subscription
 
     def __init__(self, *, context: Any = None) -> None:
         super().__init__(context=context)
