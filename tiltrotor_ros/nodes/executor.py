@@ -4,7 +4,8 @@ rclpy's ``SingleThreadedExecutor`` rebuilds its wait set, allocates a timeout ti
 callback in a task on every ``spin_once``, and runs one callback per wake-up. At 1 kHz lockstep
 with ~14 message takes per step that bookkeeping, not the model or the middleware, is where the
 graph's time went (measured: ~0.8 ms of CPU per step in the gait scheduler, whose own work is
-a few tens of microseconds). ``DirectExecutor`` keeps rclpy's semantics for everything but subscriptions:
+a few tens of microseconds). ``DirectExecutor`` keeps rclpy's semantics for everything but
+subscriptions:
 
 - each ``spin_once`` waits on the nodes' subscriptions and the executor's and SIGINT guard
   conditions, then takes every message that is ready (in arrival order per topic) and calls the
