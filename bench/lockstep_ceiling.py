@@ -21,7 +21,7 @@ import time
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def _node(domain: int, name: str):
+def make_node(domain: int, name: str):
     import rclpy
 
     from tiltrotor_ros.nodes.common import make_executor
@@ -39,7 +39,7 @@ def answer(domain: int) -> None:
     from msgs_schema.contract import HANDSHAKE_QOS
     from tiltrotor_ros.nodes.common import qos_profile
 
-    _, node, ex = _node(domain, "pong")
+    _, node, ex = make_node(domain, "pong")
     pub = node.create_publisher(Odometry, "pong", qos_profile(HANDSHAKE_QOS))
     node.create_subscription(Odometry, "ping", pub.publish, qos_profile(HANDSHAKE_QOS), raw=True)
     print("ready", flush=True)
@@ -65,7 +65,7 @@ def ceiling(seconds: float = 5.0, executor: str | None = None) -> float:
                                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)  # fmt: skip
         try:
             assert child.stdout is not None and child.stdout.readline().strip() == b"ready"
-            rclpy, node, ex = _node(lease.id, "ping")
+            rclpy, node, ex = make_node(lease.id, "ping")
             got: set[int] = set()
             pub = node.create_publisher(Odometry, "ping", qos_profile(HANDSHAKE_QOS))
             node.create_subscription(Odometry, "pong", lambda d: got.add(M.stamp_of(d)), qos_profile(HANDSHAKE_QOS),

@@ -27,9 +27,9 @@ PACE_S = 0.0003
 def _init(domain: int, name: str):
     """rclpy, a node and the nodes' executor on ``domain`` (as the ceiling bench makes them)."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from lockstep_ceiling import _node
+    from lockstep_ceiling import make_node
 
-    return _node(domain, name)
+    return make_node(domain, name)
 
 
 def reader(domain: int, readers: int, messages: int) -> None:

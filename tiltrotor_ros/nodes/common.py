@@ -143,45 +143,34 @@ def run_node(
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
-        report_resources()
+        # CPU time and peak memory, for the orchestrator's FlightResult.processes
+        print(resources.report_line(), file=sys.stderr, flush=True)
     return code
 
 
-def report_resources() -> None:
-    """One line on stderr with this process's CPU time and peak resident memory (exact, from
-    the kernel); the orchestrator collects it into ``FlightResult.processes``."""
-    print(resources.report_line(), file=sys.stderr, flush=True)
-
-
-def spin_batched(
-    node: Node, period_s: float, niceness: int = 0, done: Callable[[], bool] = lambda: False
-) -> int:
-    """Spin ``node`` until shutdown or ``done()``, sleeping ``period_s`` wall seconds after each
-    wake-up (0: none) so that queued messages are taken in batches, at ``niceness`` above the
-    caller's nice value. Only for nodes off the lockstep's critical path (the recorder; the
-    time-only nodes when they run ahead): neither changes what they publish or record."""
-    if niceness > 0:
-        os.nice(niceness)
-    executor = node.executor
-    # Sleeping only helps an executor that takes everything queued per wake-up; rclpy's own
-    # take one message per spin_once and would fall behind.
-    period_s = period_s if getattr(executor, "drains", False) else 0.0
-    while rclpy.ok() and not done():
-        executor.spin_once(timeout_sec=0.1)
-        if period_s > 0:
-            time.sleep(period_s)
-    return EXIT_OK
-
-
 class Batching:
-    """How a node off the critical path spins (parameters ``batch_period_s``, ``niceness``)."""
+    """How a node off the lockstep's critical path (the recorder; the time-only nodes when they
+    run ahead) spins: parameters ``batch_period_s`` and ``niceness``. Neither changes what it
+    publishes or records."""
 
     def __init__(self, p: dict[str, Any]) -> None:
         self.period_s = max(0.0, float(p["batch_period_s"]))
         self.niceness = max(0, int(p["niceness"]))
 
     def spin(self, node: Node, done: Callable[[], bool] = lambda: False) -> int:
-        return spin_batched(node, self.period_s, self.niceness, done)
+        """Spin until shutdown or ``done()``, sleeping ``period_s`` wall seconds after each
+        wake-up so that queued messages are taken in batches, ``niceness`` above the caller."""
+        if self.niceness > 0:
+            os.nice(self.niceness)
+        executor = node.executor
+        # Sleeping only helps an executor that takes everything queued per wake-up; rclpy's
+        # own take one message per spin_once and would fall behind.
+        period_s = self.period_s if getattr(executor, "drains", False) else 0.0
+        while rclpy.ok() and not done():
+            executor.spin_once(timeout_sec=0.1)
+            if period_s > 0:
+                time.sleep(period_s)
+        return EXIT_OK
 
 
 def lookahead_from(p: dict[str, Any]) -> Lookahead:

@@ -2,24 +2,15 @@
 
 from __future__ import annotations
 
-from rclpy.node import Node
+from typing import Any
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 
 from ..core.timebase import time_of
 from ..gaits import Gait, GaitFileError, load_gait, load_gait_file
-from .common import (
-    EXIT_BAD_INPUT,
-    Batching,
-    NodeFailure,
-    contract_publisher,
-    contract_subscription,
-    declare_parameters,
-    lookahead_from,
-    run_node,
-    wait_acked,
-)
+from .common import EXIT_BAD_INPUT, NodeFailure
+from .time_only import TimeOnlyNode
 
 
 def make_gait(p: dict) -> Gait:
@@ -30,30 +21,23 @@ def make_gait(p: dict) -> Gait:
         raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
 
 
-class GaitScheduler(Node):
-    def __init__(self) -> None:
-        super().__init__("gait_scheduler")
-        p = declare_parameters(self, "gait_scheduler")
+class GaitScheduler(TimeOnlyNode):
+    NAME = "gait_scheduler"
+    TOPIC = C.TILT_SETPOINT
+
+    def setup(self, p: dict[str, Any]) -> None:
         self.gait = make_gait(p)
-        self.lookahead = lookahead_from(p)
-        self.batching = Batching(p)
-        self.pub = contract_publisher(self, C.TILT_SETPOINT)
-        contract_subscription(self, C.ODOM, self.on_odom)
         self.get_logger().info(
             f"gait {self.gait.name} 1/{self.gait.scale}, period {self.gait.period_s:g} s"
         )
 
-    def on_odom(self, data: bytes) -> None:
-        for stamp in self.lookahead.stamps(M.stamp_of(data)):
-            alpha, rate = self.gait.sample(time_of(stamp))
-            self.pub.publish(M.tilt_setpoint(stamp, alpha, rate))
-
-    def close(self) -> None:
-        wait_acked([self.pub])
+    def message(self, stamp: int) -> bytes:
+        alpha, rate = self.gait.sample(time_of(stamp))
+        return M.tilt_setpoint(stamp, alpha, rate)
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(GaitScheduler, spin=lambda n: n.batching.spin(n), args=args)
+    return GaitScheduler.main(args)
 
 
 if __name__ == "__main__":

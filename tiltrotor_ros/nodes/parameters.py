@@ -166,10 +166,10 @@ def from_run_config(
     c = cfg.controller
     common = {"step_ns": cfg.dt_ns, "initial_rotor_speed": cfg.initial_rotor_speed}
     vehicle = _vehicle_values(cfg.vehicle)
+    nice = PIPELINED_NICENESS if lookahead else 0
     pipeline = {"lookahead_steps": PIPELINED_LOOKAHEAD_STEPS if lookahead else 0,
                 "step_ns": cfg.dt_ns, "steps": cfg.steps,
-                "batch_period_s": PIPELINED_BATCH_S if lookahead else 0.0,
-                "niceness": PIPELINED_NICENESS if lookahead else 0}  # fmt: skip
+                "batch_period_s": PIPELINED_BATCH_S if lookahead else 0.0, "niceness": nice}  # fmt: skip
     out = {
         "sim_node": values("sim_node", {"duration_s": cfg.duration_s, "integrator": cfg.integrator,
                                         **common, **vehicle,
@@ -184,8 +184,7 @@ def from_run_config(
             "max_tilt_ref_rad": c.max_tilt_ref_rad, "singular_threshold": c.singular_threshold,
             "damping": c.damping, "omega_min": c.omega_min, "omega_max": c.omega_max,
             **common, **vehicle}),
-        "recorder": values("recorder", {"bag": bag, "expected_steps": cfg.steps,
-                                        "niceness": PIPELINED_NICENESS if lookahead else 0}),
+        "recorder": values("recorder", {"bag": bag, "expected_steps": cfg.steps, "niceness": nice}),
     }  # fmt: skip
     return out
 

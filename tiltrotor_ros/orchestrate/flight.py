@@ -253,9 +253,10 @@ def fly(
         from ..bag.reader import BagError, read_flight
 
         try:
-            result.evaluation = evaluate(read_flight(bag), cfg.sup_start_s)
+            flight = read_flight(bag)
+            result.evaluation = evaluate(flight, cfg.sup_start_s)
             result.steps = result.evaluation["steps"]
-            short = {t: n for t, n in _bag_counts(bag).items() if n != cfg.steps}
+            short = {t: n for t, n in flight.counts.items() if n != cfg.steps}
             if result.status == "ok" and (short or result.steps != cfg.steps):  # never silent
                 result.status = "failed"
                 result.message = f"the bag is incomplete ({cfg.steps} steps flown): " + (
@@ -290,21 +291,6 @@ def _follow(proc: subprocess.Popen, log, sim: dict, total: float, progress) -> N
         else:
             log.write(raw)
             log.flush()
-
-
-def _bag_counts(bag: Path) -> dict[str, int]:
-    """Messages per topic from the bag's summary (empty if it has none)."""
-    from mcap.reader import make_reader
-
-    try:
-        with open(next(bag.glob("*.mcap")), "rb") as f:
-            summary = make_reader(f).get_summary()
-    except Exception:  # no summary (a recovered bag): the evaluation's step count decides
-        return {}
-    if summary is None or summary.statistics is None:
-        return {}
-    counts = summary.statistics.channel_message_counts
-    return {ch.topic: counts.get(cid, 0) for cid, ch in summary.channels.items()}
 
 
 RECORDER_STALL_S = 15.0  # the recorder is given up on after this long without writing
