@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Developer entry point: creates ./.venv from the project's own files, then runs a task.
 #   ./dev.sh fly    set up and fly the default mission through the ROS 2 graph, record, evaluate
-#   ./dev.sh test   set up and run the test suite (what CI runs)
+#   ./dev.sh test   set up and run ruff, the import layers and the test suite (what CI runs)
 #   ./dev.sh lint   ruff check + format check
 #   ./dev.sh bench  set up (with RotorPy) and print the performance figures (bench/*.py)
 set -euo pipefail
@@ -30,6 +30,7 @@ case "$task" in
     test)
         setup "test,ros"
         "$VENV/bin/python" -m ruff check .
+        "$VENV/bin/lint-imports" --no-cache
         "$VENV/bin/python" -m pytest "$@"
         ;;
     bench)

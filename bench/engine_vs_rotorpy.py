@@ -1,21 +1,21 @@
 """Benchmark: the in-process engine's speed beside RotorPy's, as a ratio, in the same run.
 
-    python bench/engine_vs_rotorpy.py [--duration 10] [--python-duration 5] [--repeat 5]
-                                      [--gait trot] [--reference line]
+    python bench/engine_vs_rotorpy.py [--duration 90] [--rotorpy-duration 10] [--python-duration 5]
+                                      [--repeat 5] [--gait walk] [--reference circle]
                                       [--rotorpy-trajectory circle|hover] [--rotorpy-method RK45]
                                       [--json]
 
-Flies our engine (``tiltrotor_ros.engine.run.simulate``) with the numba backend for
-``--duration`` simulated seconds (median of ``--repeat`` runs, after one warm-up that compiles
-the kernel or loads it from numba's cache) and with the pure-python backend for
-``--python-duration`` seconds (it is slow), then RotorPy's ``rotorpy.simulate.simulate`` for the
-same ``--duration`` at a 1 ms step: a plain quadrotor (``Multirotor`` with the ``crazyflie``
-``quad_params``, its ``SE3Control``, a circle ``ThreeDCircularTraj`` or ``HoverTraj``) after a
-short warm-up run. Every wall time is ``perf_counter`` around the whole ``simulate()`` call, so
-each side's result assembly is counted. Prints for each simulated seconds, steps, wall seconds,
-steps per wall second, the real-time factor (simulated s / wall s), and the ratios engine over
-RotorPy in steps per second. The models differ (see the ``note`` lines); these are figures, not
-a test.
+Flies our engine (``tiltrotor_ros.engine.run.simulate``) with the numba backend for ``--duration``
+simulated seconds (default: the paper's 90 s circle with the walk; median of ``--repeat`` runs,
+after a warm-up that compiles the kernels or loads them from numba's cache, whose time is printed
+apart) and with the python backend (the same source interpreted) for ``--python-duration`` seconds
+(it is slow), then RotorPy's ``rotorpy.simulate.simulate`` for ``--rotorpy-duration`` seconds at a 1
+ms step (steps per second are compared): a plain quadrotor (``Multirotor`` with the ``crazyflie``
+``quad_params``, its ``SE3Control``, a circle ``ThreeDCircularTraj`` or ``HoverTraj``) after a short
+warm-up run. Every wall time is ``perf_counter`` around the whole ``simulate()`` call, so each
+side's result assembly is counted. Prints for each simulated seconds, steps, wall seconds, steps per
+wall second, the real-time factor (simulated s / wall s), and the ratios engine over RotorPy in
+steps per second. The models differ (see the ``note`` lines); these are figures, not a test.
 
 Needs ``pip install rotorpy``; without it the engine's figures are printed and it exits 2.
 """
@@ -29,8 +29,8 @@ import sys
 import time
 from typing import Any
 
-from tiltrotor_ros.engine import RunConfig, fast
-from tiltrotor_ros.engine.run import DIVERGENCE_LIMIT_M, RunResult, simulate
+from tiltrotor_ros.core import jit
+from tiltrotor_ros.engine import RunConfig, RunResult, simulate, warm_up
 
 DT_S = 0.001  # both sides step at 1 ms (cfg.dt_ns == 1_000_000)
 WARM_UP_S = 0.05  # simulated seconds of each warm-up run
@@ -145,13 +145,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--duration", type=float, default=10.0, help="simulated s (numba, RotorPy)")
+    ap.add_argument("--duration", type=float, default=90.0, help="simulated s of the numba backend")
+    ap.add_argument("--rotorpy-duration", type=float, default=10.0, help="simulated s of RotorPy")
     ap.add_argument(
         "--python-duration", type=float, default=5.0, help="simulated s of the python backend"
     )
     ap.add_argument("--repeat", type=int, default=5, help="numba runs (the median is shown)")
-    ap.add_argument("--gait", default="trot")
-    ap.add_argument("--reference", default="line")
+    ap.add_argument("--gait", default="walk")
+    ap.add_argument("--reference", default="circle")
     ap.add_argument("--rotorpy-trajectory", choices=("circle", "hover"), default="circle")
     ap.add_argument(
         "--rotorpy-method", default="RK45", help="RotorPy's solve_ivp method (its default RK45)"
@@ -170,9 +171,9 @@ def main() -> int:
     warm_cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=WARM_UP_S)
     out: dict[str, Any] = {"dt_s": cfg.dt_ns / 1e9, "gait": args.gait, "reference": args.reference}
 
-    if fast.available():
+    if jit.ENABLED:
         start = time.perf_counter()
-        fast.warm_up(cfg, DIVERGENCE_LIMIT_M)  # compile, or load from numba's cache
+        warm_up(cfg)  # compile, or load from numba's cache
         simulate(warm_cfg, backend="numba")
         out["numba_warm_up_s"] = round(time.perf_counter() - start, 3)
         numba = bench_engine(cfg, "numba", args.repeat)
@@ -213,7 +214,7 @@ def main() -> int:
     out["rotorpy_rhs_evals_per_step"] = round(
         rhs_evals_per_step(args.rotorpy_trajectory, args.rotorpy_method), 2
     )
-    rp = bench_rotorpy(args.duration, args.rotorpy_trajectory, args.rotorpy_method)
+    rp = bench_rotorpy(args.rotorpy_duration, args.rotorpy_trajectory, args.rotorpy_method)
     out.update({f"rotorpy_{k}": v for k, v in rp.items()})
 
     out["ratio_numba_over_rotorpy_steps_per_s"] = _ratio(

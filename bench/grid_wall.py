@@ -17,7 +17,7 @@ import json
 import sys
 import time
 
-from tiltrotor_ros.engine import RunConfig, fast, simulate
+from tiltrotor_ros.engine import RunConfig, simulate, warm_up
 from tiltrotor_ros.experiments.grid import paper_cells, run_grid
 
 TARGET_S = 60.0
@@ -42,7 +42,7 @@ def main() -> int:
 
     cfg = RunConfig(gait="walk", reference="line", duration_s=args.python_sample)
     t0 = time.perf_counter()
-    fast.warm_up(cfg, 1e4)
+    warm_up(cfg)
     warm = time.perf_counter() - t0
     wall_n, steps, rows = timed_grid(args.jobs)
     wall_1, _, _ = timed_grid(1) if args.jobs > 1 else (wall_n, steps, rows)

@@ -1,76 +1,135 @@
 # Example parameters for every node of the graph (the defaults). Use with
 #   ros2 run tiltrotor_ros <node> --ros-args -r __ns:=/tiltrotor --params-file config/example_params.yaml
-# Generated (a test keeps it current): python -m tiltrotor_ros.nodes.parameters > config/example_params.yaml
+# Generated from the declared fields (a test keeps it current):
+#   python -m tiltrotor_ros.graph.parameters > config/example_params.yaml
 /tiltrotor/sim_node:
   ros__parameters:
     use_sim_time: false
-    duration_s: 40.0
-    integrator: "bs3"
+    # comma-separated nodes whose endpoints must be matched before step 0 (add 'recorder' to wait for it)
     peers: "gait_scheduler,reference_generator,controller"
+    # wall time to wait for a step's rotor_cmd / tilt_setpoint [s]
     watchdog_timeout_s: 10.0
+    # wall time to wait for the peers to appear [s]
     startup_timeout_s: 60.0
+    # simulated time to fly [s] (assumption)
+    duration_s: 40.0
+    # fixed-step integrator: bs3 (the paper's ode3) or rk4 (paper)
+    integrator: "bs3"
+    # simulation and control step [ns] (paper)
     step_ns: 1000000
+    # |omega| at t = 0 [rad/s] (paper)
     initial_rotor_speed: 300.0
+    # total mass m [kg] (paper)
     mass_kg: 0.429
+    # arm length L [m] (paper)
     arm_m: 0.1785
+    # gravitational acceleration g [m/s^2] (paper)
     gravity: 9.8
+    # thrust coefficient K_f [N s^2/rad^2] (paper)
     kf: 8.048e-06
+    # drag-torque coefficient K_m [N m s^2/rad^2] (paper)
     km: 2.423e-07
+    # diagonal of I_B (FLU body frame) [kg m^2] (paper)
     inertia: [0.00224, 0.00299, 0.0048]
+    # add -I^-1 (w x I w) to eq. (4) (the paper omits it) (paper)
     gyroscopic: false
 /tiltrotor/gait_scheduler:
   ros__parameters:
     use_sim_time: false
+    # answer odom(k) with every stamp up to step k+W (0: only k)
     lookahead_steps: 0
-    step_ns: 1000000
+    # number of steps of the flight: no lookahead past the last (0: unbounded)
     steps: 40000
+    # sleep this long after each wake-up, so queued messages are taken in batches (0: wake per message) [s]
     batch_period_s: 0.0
+    # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
+    # simulation and control step [ns] (paper)
+    step_ns: 1000000
+    # shipped gait (a reconstruction of the paper's lost waveform) (paper)
     gait: "trot"
+    # a gait table file (TOML); overrides the gait
     gait_file: ""
+    # gait period [s] (paper)
     period_s: 1.0
+    # scale the gait's tilt angles by 1/n, eq. (16) (0 in a ROS parameter: the paper's scale) (paper)
     scale: 0
 /tiltrotor/reference_generator:
   ros__parameters:
     use_sim_time: false
+    # answer odom(k) with every stamp up to step k+W (0: only k)
     lookahead_steps: 0
-    step_ns: 1000000
+    # number of steps of the flight: no lookahead past the last (0: unbounded)
     steps: 40000
+    # sleep this long after each wake-up, so queued messages are taken in batches (0: wake per message) [s]
     batch_period_s: 0.0
+    # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
+    # simulation and control step [ns] (paper)
+    step_ns: 1000000
+    # reference trajectory: line eq. (19), circle eq. (20), hover (set point) (paper)
     reference: "line"
 /tiltrotor/controller:
   ros__parameters:
     use_sim_time: false
+    # attitude-position decoupler (paper)
     decoupler: "modified"
-    gains_reading: "cascade"
+    # K1 of (A2), order phi, theta, psi, Z (paper)
     gains_k1: [1.0, 1.0, 1.0, 10.0]
+    # K2 of (A3) (paper)
     gains_k2: [10.0, 10.0, 1.0, 5.0]
+    # K3 of (A4) (paper)
     gains_k3: [50.0, 50.0, 1.0, 10.0]
+    # how the (A2)-(A4) table is read (this project)
+    gains_reading: "cascade"
+    # outer-loop position gain k_p [1/s^2] (calibrated against the paper's numbers)
     kp: 0.25
+    # outer-loop velocity gain k_d [1/s] (calibrated against the paper's numbers)
     kd: 1.5
+    # feed-forward of the attitude references' rate (this project)
     attitude_ff: "rate"
+    # add the alpha-dot terms eq. (8) drops to Ma (false: the paper's model) (this project)
     tilt_rate_ff: true
+    # clip of |phi_r|, |theta_r| [rad] (this project)
     max_tilt_ref_rad: 0.5
+    # normalized |det Dbar| below which the guard engages (this project)
     singular_threshold: 0.001
+    # damped-least-squares lambda of the guard (this project)
     damping: 0.05
+    # smallest commanded |omega| [rad/s] (this project)
     omega_min: 10.0
+    # largest commanded |omega| [rad/s] (this project)
     omega_max: 2000.0
+    # simulation and control step [ns] (paper)
     step_ns: 1000000
+    # |omega| at t = 0 [rad/s] (paper)
     initial_rotor_speed: 300.0
+    # total mass m [kg] (paper)
     mass_kg: 0.429
+    # arm length L [m] (paper)
     arm_m: 0.1785
+    # gravitational acceleration g [m/s^2] (paper)
     gravity: 9.8
+    # thrust coefficient K_f [N s^2/rad^2] (paper)
     kf: 8.048e-06
+    # drag-torque coefficient K_m [N m s^2/rad^2] (paper)
     km: 2.423e-07
+    # diagonal of I_B (FLU body frame) [kg m^2] (paper)
     inertia: [0.00224, 0.00299, 0.0048]
+    # add -I^-1 (w x I w) to eq. (4) (the paper omits it) (paper)
     gyroscopic: false
 /tiltrotor/recorder:
   ros__parameters:
     use_sim_time: false
+    # bag directory to write (rosbag2 layout: metadata.yaml + .mcap)
     bag: "bags/flight"
+    # finish by itself once every handshake topic holds this many messages (0: until SIGINT)
     expected_steps: 40000
+    # JSON of the run configuration, stored in the bag's metadata
     run_config: ""
+    # MCAP chunk size [bytes]
     chunk_size: 1048576
+    # sleep this long after each wake-up, so queued messages are taken in batches (0: wake per message) [s]
     batch_period_s: 0.005
+    # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0

@@ -2,11 +2,11 @@
 
 It owns simulated time. For each step k it publishes ``odom`` and ``/clock`` at t_k, waits for
 the ``rotor_cmd`` and ``tilt_setpoint`` stamped t_k (nothing is paced by the wall clock), rejects
-malformed ones, integrates with the core's ``plant_step``, publishes step k+1's ``odom`` and
-``/clock`` and then step k's ``rotor_state`` (the record of what was applied). A
-watchdog ends the flight with an error naming the silent topic when a step's message does not
-arrive within ``watchdog_timeout_s`` wall seconds. Progress lines ``progress <t> <T>`` go to
-stdout once per simulated second for the orchestrator.
+malformed ones, integrates with the core's ``plant.step`` kernel (compiled: the machine code the
+engine runs), publishes step k+1's ``odom`` and ``/clock`` and then step k's ``rotor_state`` (the
+record of what was applied). A watchdog ends the flight with an error naming the silent topic
+when a step's message does not arrive within ``watchdog_timeout_s`` wall seconds. Progress lines
+``progress <t> <T>`` go to stdout once per simulated second for the orchestrator.
 """
 
 from __future__ import annotations
@@ -15,20 +15,18 @@ import math
 import sys
 import time
 
+import numpy as np
 from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
-from tiltrotor_ros.core.plant import (
-    Observation,
-    PlantInputError,
-    check_vector,
-    observe,
-    plant_step,
-)
-from tiltrotor_ros.core.state import initial_state
-from tiltrotor_ros.core.timebase import stamp_of_step, steps_for, time_of
+from tiltrotor_ros.core.integrators import integrator_code
+from tiltrotor_ros.core.plant import OBS_SIZE, PlantInputError, check_vector, observe_into, step
+from tiltrotor_ros.core.state import ROTORS0, STATE_SIZE, initial_state
+from tiltrotor_ros.core.timebase import stamp_of_step, time_of
+from tiltrotor_ros.graph import messages as G
+from tiltrotor_ros.graph.parameters import options_from, run_config_from
 from tiltrotor_ros.nodes.common import (
     EXIT_BAD_INPUT,
     EXIT_OK,
@@ -40,8 +38,6 @@ from tiltrotor_ros.nodes.common import (
     run_node,
     wait_acked,
 )
-from tiltrotor_ros.nodes.convert import odom_message, rotor_state_message
-from tiltrotor_ros.nodes.parameters import vehicle_from
 
 WAITED = (C.ROTOR_CMD, C.TILT_SETPOINT)
 
@@ -50,15 +46,25 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("sim_node")
         p = declare_parameters(self, "sim_node")
-        self.p = p
-        self.vehicle = vehicle_from(p)
-        self.step_ns = int(p["step_ns"])
-        if self.step_ns <= 0 or not (float(p["duration_s"]) > 0):
-            raise NodeFailure("need step_ns > 0 and duration_s > 0", EXIT_BAD_INPUT)
-        for name in ("watchdog_timeout_s", "startup_timeout_s"):
-            if not (math.isfinite(float(p[name])) and float(p[name]) > 0):
-                raise NodeFailure(f"{name}={p[name]!r}: must be finite and > 0", EXIT_BAD_INPUT)
-        self.steps = steps_for(float(p["duration_s"]), self.step_ns)
+        self.cfg = run_config_from("sim_node", p)
+        self.options = options_from("sim_node", p)
+        self.vehicle = self.cfg.vehicle.kernel
+        self.method = integrator_code(self.cfg.integrator)
+        self.step_ns = self.cfg.dt_ns
+        self.steps = self.cfg.steps
+        # Compile (or load from the cache) before any endpoint exists: no peer waits on it.
+        x = initial_state()
+        step(
+            x,
+            np.zeros(4),
+            np.zeros(4),
+            np.zeros(4),
+            self.vehicle,
+            1e-3,
+            self.method,
+            np.empty(STATE_SIZE),
+        )
+        observe_into(x, np.empty(OBS_SIZE))
         self.pub_clock = contract_publisher(self, C.CLOCK)
         self.pub_odom = contract_publisher(self, C.ODOM)
         self.pub_state = contract_publisher(self, C.ROTOR_STATE)
@@ -78,16 +84,14 @@ class SimNode(Node):
     # -- start-up ------------------------------------------------------------------------
     def wait_for_peers(self) -> None:
         """Wait until every contract link among the expected peers is matched."""
-        peers = {n.strip() for n in self.p["peers"].split(",") if n.strip()} | {"sim_node"}
+        peers = {n.strip() for n in self.options.peers.split(",") if n.strip()} | {"sim_node"}
         record = "recorder" in peers
         need = []
-        for t in C.TOPICS:
-            if t.name == C.CLOCK:
-                continue
+        for t in C.TOPICS:  # /clock too: the recorder keeps it (volatile: none is sent twice)
             subs = sum(1 for s in t.subscribers if s in peers) + (1 if record else 0)
             pubs = 1 if t.publisher in peers else 0
             need.append((t.name, pubs, subs))
-        deadline = time.monotonic() + float(self.p["startup_timeout_s"])
+        deadline = time.monotonic() + self.options.startup_timeout_s
         while True:
             missing = [
                 f"{name} (publishers {self.count_publishers(name)}/{pubs}, "
@@ -107,7 +111,7 @@ class SimNode(Node):
 
     # -- the lockstep loop ---------------------------------------------------------------
     def wait_for(self, stamp: int) -> dict[str, bytes]:
-        timeout = float(self.p["watchdog_timeout_s"])
+        timeout = self.options.watchdog_timeout_s
         start = time.monotonic()
         while True:
             if all(stamp in self.inbox[t] for t in WAITED):
@@ -122,14 +126,15 @@ class SimNode(Node):
 
     def fly(self) -> int:
         self.wait_for_peers()
-        p = self.p
-        x = initial_state(rotor_speed=float(p["initial_rotor_speed"]))
+        x = initial_state(rotor_speed=self.cfg.initial_rotor_speed)
+        x1 = np.empty(STATE_SIZE)
+        obs = np.empty(OBS_SIZE)
         dt = self.step_ns / 1e9
         total = self.steps * dt
         per_second = max(1, round(1.0 / dt))
         self.get_logger().info(f"flying {self.steps} steps ({total:g} s simulated)")
         print("started", flush=True)
-        obs = observe(x)
+        observe_into(x, obs)
         self.publish_observation(0, obs)
         for k in range(self.steps):
             stamp = stamp_of_step(k, self.step_ns)
@@ -144,29 +149,30 @@ class SimNode(Node):
                 raise NodeFailure(
                     f"rejected command at t = {time_of(stamp):.3f} s: {exc}", EXIT_BAD_INPUT
                 ) from None
-            x = plant_step(x, time_of(stamp), cmd, alpha, rate, self.vehicle, dt, p["integrator"])
+            speeds = x[ROTORS0 : ROTORS0 + 4].tolist()
+            step(
+                x, np.array(cmd), np.array(alpha), np.array(rate), self.vehicle, dt, self.method, x1
+            )
+            x, x1 = x1, x
             finite = all(math.isfinite(v) for v in x.tolist())
             # The next step's odom goes out first (the controller waits for it); this step's
             # rotor_state (for the record only) follows.
-            next_obs = observe(x) if finite and k + 1 < self.steps else None
-            if next_obs is not None:
-                self.publish_observation(k + 1, next_obs)
-            self.pub_state.publish(
-                rotor_state_message(stamp, obs.rotor_speeds, cmd, alpha, rate, dt)
-            )
+            if finite and k + 1 < self.steps:
+                observe_into(x, obs)
+                self.publish_observation(k + 1, obs)
+            self.pub_state.publish(G.rotor_state(stamp, speeds, cmd, alpha, rate, dt))
             if not finite:
                 raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")
-            obs = next_obs
             if (k + 1) % per_second == 0 or k + 1 == self.steps:
                 print(f"progress {(k + 1) * dt:.3f} {total:.3f}", flush=True)
         self.get_logger().info("flight complete")
         return EXIT_OK
 
-    def publish_observation(self, k: int, obs: Observation) -> None:
+    def publish_observation(self, k: int, obs: np.ndarray) -> None:
         """``odom`` and ``/clock`` at stamp t_k: step k begins (odom first: the controller
         waits for it; /clock is for tools, which take it as the latest time)."""
         stamp = stamp_of_step(k, self.step_ns)
-        self.pub_odom.publish(odom_message(stamp, obs))
+        self.pub_odom.publish(G.odom(stamp, obs))
         self.pub_clock.publish(M.clock(stamp))
 
     def close(self) -> None:

@@ -16,7 +16,7 @@ from tiltrotor_ros.core.controller import (
     ControllerConfig,
     control_step,
 )
-from tiltrotor_ros.core.gains import PAPER_GAINS, error_coefficients, is_hurwitz
+from tiltrotor_ros.core.gains import PAPER_GAINS, channel_poles, error_coefficients, is_hurwitz
 from tiltrotor_ros.core.params import SPIN, VehicleParams
 from tiltrotor_ros.core.plant import Observation, observe, plant_step
 from tiltrotor_ros.core.references import HoverReference
@@ -39,7 +39,7 @@ def fly_attitude(cfg: ControllerConfig, x, seconds: float, override=None, ref=No
         if k == n or not np.all(np.isfinite(x)) or abs(out[k, 0]) > 1.4:
             return np.arange(k + 1) * 1e-3, out[: k + 1]
         c = control_step(obs, ZERO4, ZERO4, ref.sample(t), cfg, P, attitude_override=override)
-        x = plant_step(x, t, c.rotor_cmd, ZERO4, ZERO4, P)
+        x = plant_step(x, c.rotor_cmd, ZERO4, ZERO4, P)
     return np.arange(n + 1) * 1e-3, out
 
 
@@ -56,11 +56,18 @@ def linear_error(c, e0: float, t: np.ndarray) -> np.ndarray:
     return sol.y[0]
 
 
-def test_printed_table_literal_reading_is_not_hurwitz_and_cascade_is():
-    assert not is_hurwitz(PAPER_GAINS, "literal")
+def test_only_the_cascade_reading_of_the_printed_table_is_hurwitz():
     assert is_hurwitz(PAPER_GAINS, "cascade")
-    assert is_hurwitz(PAPER_GAINS, "reversed")
     assert error_coefficients(PAPER_GAINS, "cascade")[2][0] == 500.0
+    assert not is_hurwitz(PAPER_GAINS, "literal")  # roll/pitch roots near 1.03 +- 3.91j
+    # Reversed keeps the printed yaw gains (1, 1, 1): s^3 + s^2 + s + 1 = (s + 1)(s^2 + 1), a pair
+    # on the imaginary axis. A root finder returns its real parts as about -1e-15, which a check
+    # without a margin took for stable; marginal is not stable.
+    yaw = np.sort_complex(channel_poles(PAPER_GAINS, "reversed")[2])
+    assert yaw == pytest.approx([-1.0, -1j, 1j], abs=1e-9)
+    assert not is_hurwitz(PAPER_GAINS, "reversed")
+    roll_pitch_z = channel_poles(PAPER_GAINS, "reversed")
+    assert all(np.all(roll_pitch_z[i].real < -0.05) for i in (0, 1, 3))
 
 
 @pytest.mark.parametrize("channel", ["roll", "pitch"])

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
+from tiltrotor_ros.core.controller import output_dynamics
 from tiltrotor_ros.core.decoupling import decoupling_det, decoupling_matrix, eq11
+from tiltrotor_ros.core.integrators import rk4
 from tiltrotor_ros.core.linalg4 import det, hadamard_normalized_det, solve_det
-from tiltrotor_ros.core.model import derivative
+from tiltrotor_ros.core.model import state_derivative
 from tiltrotor_ros.core.params import SPIN, VehicleParams
+from tiltrotor_ros.core.plant import observe
 from tiltrotor_ros.core.state import initial_state, quat_to_rot
 
 P = VehicleParams()
@@ -79,15 +80,22 @@ def test_solve_det_matches_numpy(rng):
         assert d == pytest.approx(np.linalg.det(A), rel=1e-10)
 
 
-def _zddot_and_wdot(x: np.ndarray, u: np.ndarray) -> np.ndarray:
-    d = derivative(0.0, x, u, P)
+def _wdot_and_zddot(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    d = state_derivative(x, u, P)
     return np.array([d[10], d[11], d[12], d[5]])
 
 
-@pytest.mark.parametrize("seed", range(5))
+def _flow(x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+    out = np.empty_like(x)
+    rk4(x, u, P.kernel, h, out)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
 def test_dbar_and_ma_match_finite_differences_of_the_plant(seed):
-    """y''' = Dbar U + Ma with alpha held fixed: attitude rows as the paper reads them
-    (d^2 omega_B / dt^2), the altitude row exactly (Z''')."""
+    """y''' = Dbar U + Ma, as the controller computes them (``output_dynamics``), against central
+    differences of the plant's flow with the tilts moving at alpha-dot: the attitude rows as the
+    paper reads them (d^2 omega_B / dt^2), the altitude row exactly (Z''')."""
     rng = np.random.default_rng(seed)
     x = initial_state(
         euler=tuple(rng.uniform(-0.4, 0.4, 3)),
@@ -98,21 +106,15 @@ def test_dbar_and_ma_match_finite_differences_of_the_plant(seed):
     x[10:13] = rng.normal(scale=0.5, size=3)
     x[13:17] = [s * rng.uniform(250, 450) for s in SPIN]
     U = rng.normal(scale=500.0, size=4)
-    u = np.concatenate([U, np.zeros(4)])
+    alpha_dot = rng.normal(scale=2.0, size=4)
+    u = np.concatenate([U, alpha_dot])
     h = 1e-5
-    # Central difference of (omega_B', Z'') along the exact flow (classic RK4, tiny step).
-    from tiltrotor_ros.core.integrators import rk4_step
-
-    xp = rk4_step(derivative, 0.0, x, u, h, P)
-    xm = rk4_step(derivative, 0.0, x, u, -h, P)
-    fd = (_zddot_and_wdot(xp, u) - _zddot_and_wdot(xm, u)) / (2 * h)
-    R = quat_to_rot(*x[6:10])
-    D = np.array(decoupling_matrix(x[17:21], (R[6], R[7], R[8]), x[13:17], P))
-    from tiltrotor_ros.core.model import body_wrench
-
-    fb, _ = body_wrench(x[17:21], x[13:17], P)
-    wb = x[10:13]
-    ma_z = np.array(R[6:9]) @ np.cross(wb, fb) / P.mass_kg
-    model = D @ U + np.array([0.0, 0.0, 0.0, ma_z])
+    fd = (_wdot_and_zddot(_flow(x, u, h), u) - _wdot_and_zddot(_flow(x, u, -h), u)) / (2 * h)
+    obs = observe(x)
+    D, ma = output_dynamics(obs, obs.tilt, alpha_dot, P, tilt_rate_ff=True)
+    model = D @ U + ma
     assert np.allclose(fd, model, rtol=1e-6, atol=1e-6 * np.max(np.abs(model)))
-    assert math.isfinite(ma_z)
+    # Without the alpha-dot terms (the paper's eq. (8)) the same moving tilts are not matched.
+    D0, ma0 = output_dynamics(obs, obs.tilt, alpha_dot, P, tilt_rate_ff=False)
+    assert np.array_equal(D0, D)
+    assert not np.allclose(fd, D0 @ U + ma0, rtol=1e-3, atol=1e-3 * np.max(np.abs(model)))

@@ -7,17 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from tiltrotor_ros.core.model import body_wrench, derivative
+from tiltrotor_ros.core.model import body_wrench, state_derivative
 from tiltrotor_ros.core.params import SPIN, VehicleParams
 from tiltrotor_ros.core.plant import PlantInputError, observe, plant_step
-from tiltrotor_ros.core.state import POS, QUAT, VEL, initial_state, quat_to_rot
+from tiltrotor_ros.core.state import POS, QUAT, RATES, VEL, initial_state, quat_to_rot
 
 P = VehicleParams()
 
 
 def fly_open_loop(x, rotor_cmd, steps, integrator="bs3"):
-    for k in range(steps):
-        x = plant_step(x, k * 1e-3, rotor_cmd, (0.0,) * 4, (0.0,) * 4, P, 1e-3, integrator)
+    for _ in range(steps):
+        x = plant_step(x, rotor_cmd, (0.0,) * 4, (0.0,) * 4, P, 1e-3, integrator)
     return x
 
 
@@ -87,37 +87,72 @@ def test_opposite_equal_tilts_give_yaw_not_force_and_opposite_give_force():
     assert f_op[1] == pytest.approx(-2 * P.kf * 360.0**2 * math.sin(0.2))
 
 
-def test_derivative_is_pure_and_time_invariant(rng):
-    x = initial_state(euler=(0.1, -0.2, 0.3), rotor_speed=350.0, tilt=(0.1, -0.1, 0.2, 0.05))
-    u = rng.normal(size=8)
-    a = derivative(0.0, x.copy(), u, P)
-    b = derivative(123.4, x.copy(), u, P)
-    assert np.array_equal(a, b)
+def _rotate(q, v):
+    return np.array(quat_to_rot(*q)).reshape(3, 3) @ v
+
+
+@pytest.mark.parametrize("integrator", ["bs3", "rk4"])
+def test_attitude_follows_constant_body_rates(integrator):
+    """No torque (rotors off) and no gyroscopic term: omega_B stays constant and
+    R(t) = R0 exp(t hat(omega)), eq. (6)."""
+    from scipy.spatial.transform import Rotation
+
+    x = initial_state(euler=(0.2, -0.3, 0.4), rotor_speed=0.0)
+    w = np.array([0.3, -0.2, 0.5])
+    x[RATES] = w
+    q0 = x[QUAT].copy()
+    x = fly_open_loop(x, (0.0,) * 4, 2000, integrator)
+    expect = Rotation.from_quat([*q0[1:], q0[0]]) * Rotation.from_rotvec(w * 2.0)
+    got = Rotation.from_quat([*x[QUAT][1:], x[QUAT][0]])
+    assert (expect.inv() * got).magnitude() < 1e-9
+    assert np.array_equal(x[RATES], w)
+
+
+def test_gyroscopic_term_conserves_world_angular_momentum():
+    """Torque-free rigid body with the full Euler equations: L_world = R I omega is constant
+    (a wrong sign of omega x I omega would conserve |L| and the energy, but not L_world)."""
+    p = VehicleParams(gyroscopic=True)
+    x = initial_state(rotor_speed=0.0)
+    x[RATES] = (2.0, -1.0, 3.0)
+    inertia = np.array(p.inertia)
+    L0 = _rotate(x[QUAT], inertia * x[RATES])
+    for _ in range(2000):
+        x = plant_step(x, (0.0,) * 4, (0.0,) * 4, (0.0,) * 4, p, 1e-3, "rk4")
+    L = _rotate(x[QUAT], inertia * x[RATES])
+    assert np.max(np.abs(L - L0)) < 1e-9 * np.linalg.norm(L0)
+    assert not np.allclose(x[RATES], (2.0, -1.0, 3.0))  # the body rates did precess
 
 
 def test_gyroscopic_option_changes_only_rates():
     x = initial_state(rotor_speed=360.0)
     x[10:13] = (1.0, 2.0, 3.0)
-    a = derivative(0.0, x, np.zeros(8), P)
-    b = derivative(0.0, x, np.zeros(8), VehicleParams(gyroscopic=True))
+    a = state_derivative(x, np.zeros(8), P)
+    b = state_derivative(x, np.zeros(8), VehicleParams(gyroscopic=True))
     assert np.array_equal(a[:10], b[:10]) and not np.array_equal(a[10:13], b[10:13])
 
 
 def test_plant_rejects_bad_commands():
     x = initial_state()
     with pytest.raises(PlantInputError, match="expected 4"):
-        plant_step(x, 0.0, (1.0, 2.0, 3.0), (0.0,) * 4, (0.0,) * 4, P)
+        plant_step(x, (1.0, 2.0, 3.0), (0.0,) * 4, (0.0,) * 4, P)
     with pytest.raises(PlantInputError, match="non-finite"):
-        plant_step(x, 0.0, (1.0, math.nan, 3.0, 4.0), (0.0,) * 4, (0.0,) * 4, P)
+        plant_step(x, (1.0, math.nan, 3.0, 4.0), (0.0,) * 4, (0.0,) * 4, P)
     with pytest.raises(PlantInputError, match="tilt"):
-        plant_step(x, 0.0, (1.0,) * 4, (0.0, math.inf, 0.0, 0.0), (0.0,) * 4, P)
+        plant_step(x, (1.0,) * 4, (0.0, math.inf, 0.0, 0.0), (0.0,) * 4, P)
 
 
-def test_rotor_ramp_reaches_command_exactly():
-    x = initial_state()
-    cmd = (-310.0, 305.0, -299.0, 301.5)
-    x1 = plant_step(x, 0.0, cmd, (0.0,) * 4, (0.0,) * 4, P)
-    assert tuple(x1[13:17]) == cmd
+def test_rotors_ramp_linearly_over_the_step():
+    """Within a step each rotor ramps from its speed to the command: the vertical velocity gained
+    is the integral of 4 K_f (300 + 100 s / dt)^2 / m - g (bs3 integrates this quadratic exactly),
+    not that of a speed held at either end."""
+    dt = 1e-3
+    x = initial_state(rotor_speed=300.0)
+    x1 = plant_step(x, tuple(s * 400.0 for s in SPIN), (0.0,) * 4, (0.0,) * 4, P, dt)
+    ramp = 4 * P.kf / P.mass_kg * dt * (300.0**2 + 300.0 * 100.0 + 100.0**2 / 3) - P.gravity * dt
+    assert x1[5] == pytest.approx(ramp, rel=1e-12)
+    held = 4 * P.kf / P.mass_kg * dt * 400.0**2 - P.gravity * dt
+    assert abs(x1[5] - held) > 1e-3 * abs(held)
+    assert tuple(x1[13:17]) == tuple(s * 400.0 for s in SPIN)
 
 
 def test_observation_body_velocity_round_trip(rng):

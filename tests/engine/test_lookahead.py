@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tiltrotor_ros.nodes.lookahead import Lookahead
+from tiltrotor_ros.graph.lookahead import Lookahead
 
 
 def test_one_step_ahead_publishes_each_stamp_once_and_stops_at_the_end():

@@ -1,4 +1,5 @@
-"""The core, gaits and engine import no ROS: they run with rclpy made unimportable."""
+"""The core, gaits, configuration, engine, the graph's ROS-free parts and the bag tools import no
+ROS: they run with rclpy made unimportable (import-linter holds the same as a contract)."""
 
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ class Block:
         return None
 sys.meta_path.insert(0, Block())
 from tiltrotor_ros.cli.main import main
+import tiltrotor_ros.graph.messages, tiltrotor_ros.graph.parameters, tiltrotor_ros.bag.engine_bag
 assert main(['sim', '--gait', 'walk', '--duration', '0.5', '--json']) == 0
 assert main(['gait', 'analyze', 'walk', '--scale', '3', '--json']) == 0
 loaded = [m for m in sys.modules if m.split('.')[0] in {ROS_NAMES!r}]
@@ -45,6 +47,6 @@ def test_engine_runs_with_rclpy_unimportable():
 
 def test_core_sources_have_no_ros_import():
     pattern = re.compile(r"^\s*(import|from)\s+(" + "|".join(ROS_NAMES) + r")\b", re.M)
-    for folder in ("core", "gaits", "engine"):
+    for folder in ("core", "gaits", "config", "engine", "graph", "bag"):
         for path in (ROOT / "tiltrotor_ros" / folder).rglob("*.py"):
             assert not pattern.search(path.read_text()), path

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tiltrotor_ros.engine import RunConfig
-from tiltrotor_ros.nodes.parameters import (
+from tiltrotor_ros.graph.parameters import (
     PIPELINED_BATCH_S,
     PIPELINED_LOOKAHEAD_STEPS,
     example_yaml,
@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_shipped_example_params_file_is_generated_from_the_defaults():
     shipped = (ROOT / "config" / "example_params.yaml").read_text()
-    assert shipped == example_yaml(), "regenerate: python -m tiltrotor_ros.nodes.parameters"
+    assert shipped == example_yaml(), "regenerate: python -m tiltrotor_ros.graph.parameters"
 
 
 def test_only_fly_pipelines_the_time_only_nodes():

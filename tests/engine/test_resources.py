@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tiltrotor_ros.nodes import resources
+from tiltrotor_ros.graph import resources
 
 
 def test_report_line_round_trips_and_the_last_report_wins():
@@ -23,7 +23,7 @@ def test_peak_rss_is_this_program_not_the_process_that_forked_it():
     import sys
 
     big = "b = bytearray(300 * 2**20); import subprocess, sys; "
-    child = "from tiltrotor_ros.nodes import resources; print(resources.peak_rss_kb())"
+    child = "from tiltrotor_ros.graph import resources; print(resources.peak_rss_kb())"
     out = subprocess.run([sys.executable, "-c", big + f"print(subprocess.run([sys.executable, '-c', {child!r}], "
                           "capture_output=True, text=True).stdout)"], capture_output=True, text=True)  # fmt: skip
     assert out.returncode == 0, out.stderr

@@ -8,11 +8,11 @@ import sys
 
 import pytest
 
-from tiltrotor_ros.engine import fast
+from tiltrotor_ros.core import jit
 from tiltrotor_ros.experiments.grid import PAPER_WALK_T1_LINE, extra_cells, paper_cells, run_grid
 
 pytestmark = pytest.mark.skipif(
-    not fast.available(), reason="the grid needs the compiled engine (numba)"
+    not jit.ENABLED, reason="the grid needs the compiled engine (numba)"
 )
 
 

@@ -14,7 +14,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # before anything imp
 
 rclpy = pytest.importorskip("rclpy", reason="ROS 2 (rclpy) is not installed: pip install '.[ros]'")
 
-from tiltrotor_ros.nodes.parameters import params_yaml, values  # noqa: E402
+from tiltrotor_ros.graph.parameters import params_yaml, values  # noqa: E402
 from tiltrotor_ros.orchestrate.domains import DomainLease  # noqa: E402
 from tiltrotor_ros.orchestrate.executables import command  # noqa: E402
 from tiltrotor_ros.orchestrate.flight import child_env  # noqa: E402

@@ -196,7 +196,7 @@ _NODES = ("gait_scheduler", "reference_generator", "controller", "recorder", "si
 def test_any_bad_parameter_is_refused_in_one_line_or_flown(domain, tmp_path, kind, data):
     """One parameter of one node set to an arbitrary (mostly wrong) value: the node either
     refuses it (exit 2, an error line, no traceback) or runs (then SIGINT ends it with 0)."""
-    from tiltrotor_ros.nodes.parameters import NODE_PARAMS, params_yaml, values
+    from tiltrotor_ros.graph.parameters import NODE_PARAMS, params_yaml, values
     from tiltrotor_ros.orchestrate.executables import command
     from tiltrotor_ros.orchestrate.flight import child_env
 

@@ -16,9 +16,9 @@ from tiltrotor_ros.core.references import make_reference
 from tiltrotor_ros.core.state import initial_state
 from tiltrotor_ros.core.timebase import time_of
 from tiltrotor_ros.gaits import Gait, load_gait
+from tiltrotor_ros.graph.messages import observation_from_odom, reference_axes
 from tiltrotor_ros.nodes.common import contract_publisher as contract_pub
 from tiltrotor_ros.nodes.common import contract_subscription as contract_sub
-from tiltrotor_ros.nodes.convert import observation_from_odom, reference_axes
 
 pytestmark = pytest.mark.graph
 
@@ -158,5 +158,5 @@ def test_sim_node_steps_the_core_plant(peer, start_node):
         )
         st, w, a, ad = M.decode_rotor_state(states[k])
         assert st == k * 1_000_000 and w == o.rotor_speeds and a == alpha and ad == rate
-        x = plant_step(x, k * 1e-3, cmd, alpha, rate, vp)
+        x = plant_step(x, cmd, alpha, rate, vp)
     assert math.isfinite(float(x[2]))

@@ -7,14 +7,15 @@ from pathlib import Path
 
 from msgs_schema import contract as C
 
-from ..engine.config import RunConfig, config_record
+from ..config import RunConfig, config_record
+from ..core.timebase import stamp_of_step
 from ..engine.run import RunResult, simulate
-from ..nodes.convert import step_messages
+from ..graph.messages import step_messages
 from .writer import BagWriter
 
 
 def simulate_to_bag(cfg: RunConfig, bag: str | Path, overwrite: bool = False,
-                    namespace: str = C.DEFAULT_NAMESPACE) -> RunResult:  # fmt: skip
+                    namespace: str = C.DEFAULT_NAMESPACE, backend: str = "auto") -> RunResult:  # fmt: skip
     """Fly ``cfg`` in-process and record every contract topic to ``bag``."""
     record = config_record(cfg, engine="inprocess")
     writer = BagWriter.create(
@@ -23,14 +24,23 @@ def simulate_to_bag(cfg: RunConfig, bag: str | Path, overwrite: bool = False,
         overwrite=overwrite,
         run_metadata={"run_config": json.dumps(record)},
     )
-    dt = cfg.dt_ns / 1e9
-    topics = {t.name: C.resolve(t.name, namespace) for t in C.TOPICS}
-
-    def sink(stamp, obs, alpha, alpha_dot, ref, out):
-        for name, data in step_messages(stamp, obs, alpha, alpha_dot, ref, out, dt):
-            writer.write(topics[name], stamp, data)
-
     try:
-        return simulate(cfg, sink=sink)
+        result = simulate(cfg, backend=backend)
+        write_history(writer, result, namespace)
+        return result
     finally:
         writer.close()
+
+
+def write_history(
+    writer: BagWriter, result: RunResult, namespace: str = C.DEFAULT_NAMESPACE
+) -> None:
+    """Every step's contract messages, from the run's histories, in the graph's order."""
+    h = result.history
+    dt = result.config.dt_ns / 1e9
+    topics = {t.name: C.resolve(t.name, namespace) for t in C.TOPICS}
+    for i in range(result.steps):
+        stamp = stamp_of_step(i, result.config.dt_ns)
+        for name, data in step_messages(stamp, h.obs[i], h.rotor_speeds[i], h.tilt[i],
+                                        h.tilt_rate[i], h.reference[i], h.control[i], dt):  # fmt: skip
+            writer.write(topics[name], stamp, data)

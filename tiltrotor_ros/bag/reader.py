@@ -67,7 +67,7 @@ def mcap_file(path: str | Path) -> Path:
     return p
 
 
-def _records(path: Path):
+def scan_records(path: Path):
     """Yield MCAP records; sets the returned flag when the file ends early."""
     state = {"truncated": False}
 
@@ -99,7 +99,7 @@ def _find(channels: dict[int, tuple[str, str]], name: str) -> list[int]:
 
 def read_flight(path: str | Path) -> Flight:
     file = mcap_file(path)
-    gen, state = _records(file)
+    gen, state = scan_records(file)
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
     by_channel: dict[int, list[tuple[int, bytes]]] = {}

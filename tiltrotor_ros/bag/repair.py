@@ -11,7 +11,7 @@ from mcap.records import Channel, Message, Metadata
 
 from msgs_schema import contract as C
 
-from .reader import MAGIC, BagError, _records, mcap_file
+from .reader import MAGIC, BagError, mcap_file, scan_records
 from .writer import BagWriter
 
 
@@ -31,7 +31,7 @@ def recover(path: str | Path) -> dict[str, int]:
     """Rewrite a truncated bag in place; returns the message count per topic kept."""
     src = mcap_file(path)
     bag_dir = src.parent
-    gen, _ = _records(src)
+    gen, _ = scan_records(src)
     channels: dict[int, str] = {}
     messages: list[tuple[str, int, bytes]] = []
     run_meta: dict[str, str] = {}

@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import RunConfig, run_config_from_dict
 from ..core.controller import control_step
 from ..core.references import RefSample
-from ..engine.config import RunConfig, run_config_from_dict
-from ..nodes.convert import observation_from_odom
+from ..graph.messages import observation_from_odom
 from .reader import BagError, Flight, read_flight
 
 

@@ -8,13 +8,8 @@ import math
 import sys
 from typing import Any, NoReturn
 
-from ..core.controller import ControllerConfig, PositionGains
-from ..core.decouplers import DECOUPLERS
-from ..core.gains import READINGS
-from ..core.integrators import INTEGRATORS
-from ..core.references import REFERENCES
-from ..engine.config import RunConfig
-from ..gaits import GAIT_NAMES
+from ..config import RunConfig
+from ..core import fields
 
 EXIT_USAGE = 2
 
@@ -48,6 +43,13 @@ def finite_float(text: str) -> float:
     return v
 
 
+def integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
 def scale_int(text: str) -> int:
     try:
         v = int(text)
@@ -62,110 +64,64 @@ def scale_int(text: str) -> int:
     return v
 
 
+def _flag_kwargs(leaf: fields.Leaf) -> dict[str, Any]:
+    """argparse keywords for one declared field (its value is checked by the dataclass)."""
+    kw: dict[str, Any] = {"dest": leaf.name, "default": argparse.SUPPRESS, "help": leaf.help()}
+    if leaf.spec.choices:
+        return {**kw, "choices": leaf.spec.choices}
+    base = leaf.kind.base
+    if base == "bool":
+        return {**kw, "action": argparse.BooleanOptionalAction}
+    if base == "int":
+        return {**kw, "type": integer, "metavar": "N"}
+    if base == "str":
+        return {**kw, "metavar": "PATH" if leaf.name.endswith("file") else "TEXT"}
+    metavar = "S" if leaf.spec.unit == "s" else "X"
+    if base == "tuple":
+        return {**kw, "type": finite_float, "nargs": leaf.kind.size, "metavar": metavar}
+    return {**kw, "type": finite_float, "metavar": metavar}
+
+
+RUN_GROUPS = (
+    ("run", lambda leaf: leaf.path[0] not in ("controller", "vehicle")),
+    ("controller (defaults and deviations from the paper: README)", lambda leaf: leaf.path[0] == "controller"),
+    ("vehicle (the paper's values; plant and controller model)", lambda leaf: leaf.path[0] == "vehicle"),
+)  # fmt: skip
+
+
 def add_run_flags(ap: argparse.ArgumentParser) -> None:
-    """The flags that define one flight (shared by ``sim`` and, later, ``fly``)."""
-    g = ap.add_argument_group("run")
-    g.add_argument("--gait", choices=GAIT_NAMES, default="trot", help="shipped gait (default trot)")
-    g.add_argument("--gait-file", metavar="PATH", help="a gait table file (TOML); overrides --gait")
-    g.add_argument(
-        "--period",
-        type=positive_float,
-        default=1.0,
-        metavar="T",
-        help="gait period [s] (default 1)",
-    )
-    g.add_argument(
-        "--scale",
-        type=scale_int,
-        default=None,
-        metavar="N",
-        help="scale the gait's tilt angles by 1/N (default: the paper's scale for the gait)",
-    )
-    g.add_argument(
-        "--reference", choices=REFERENCES, default="line", help="reference (default line)"
-    )
-    g.add_argument(
-        "--decoupler",
-        choices=DECOUPLERS,
-        default="modified",
-        help="attitude-position decoupler (default modified)",
-    )
-    g.add_argument(
-        "--duration",
-        type=positive_float,
-        default=40.0,
-        metavar="S",
-        help="simulated seconds (default 40)",
-    )
-    c = ap.add_argument_group("controller and plant (defaults are documented in the README)")
-    c.add_argument(
-        "--gains-reading",
-        choices=READINGS,
-        default="cascade",
-        help="how the (A2)-(A4) table is read (default cascade)",
-    )
-    c.add_argument(
-        "--kp", type=finite_float, default=PositionGains.kp, help="outer-loop position gain [1/s^2]"
-    )
-    c.add_argument(
-        "--kd", type=finite_float, default=PositionGains.kd, help="outer-loop velocity gain [1/s]"
-    )
-    c.add_argument(
-        "--attitude-ff",
-        choices=("none", "rate"),
-        default="rate",
-        help="feed-forward of the attitude references' rate",
-    )
-    c.add_argument(
-        "--tilt-rate-ff",
-        action=argparse.BooleanOptionalAction,
-        default=ControllerConfig.tilt_rate_ff,
-        help="add the alpha-dot terms eq. (8) drops to Ma (default on; --no-tilt-rate-ff: the paper's model)",
-    )
-    c.add_argument(
-        "--integrator",
-        choices=tuple(INTEGRATORS),
-        default="bs3",
-        help="bs3 (the paper's ode3, default) or rk4",
-    )
-    c.add_argument(
-        "--backend",
-        choices=("auto", "python", "numba"),
-        default="auto",
-        help="in-process engine: compiled kernel (numba) or the core step by step (same numbers)",
-    )
-    c.add_argument(
-        "--sup-start",
-        type=finite_float,
-        default=20.0,
-        metavar="S",
-        help="start of the metric's supremum [s] (default 20)",
-    )
+    """A flag for every declared field of ``RunConfig`` (``core.fields``): the flags that
+    define one flight, shared by ``sim`` and ``fly``."""
+    run_leaves = fields.leaves(RunConfig, exposed_only=True)
+    for title, member in RUN_GROUPS:
+        g = ap.add_argument_group(title)
+        for leaf in run_leaves:
+            if member(leaf):
+                g.add_argument(leaf.flag, **_flag_kwargs(leaf))
 
 
 def run_config_from_args(args: argparse.Namespace) -> RunConfig:
+    """The RunConfig of the given flags (the others keep their declared defaults)."""
+    given = {leaf.name: getattr(args, leaf.name) for leaf in fields.leaves(RunConfig, exposed_only=True)
+             if hasattr(args, leaf.name)}  # fmt: skip
     try:
-        cfg = RunConfig(
-            gait=args.gait,
-            gait_file=args.gait_file,
-            period_s=args.period,
-            scale=args.scale,
-            reference=args.reference,
-            duration_s=args.duration,
-            integrator=args.integrator,
-            sup_start_s=args.sup_start,
-            controller=ControllerConfig(
-                decoupler=args.decoupler,
-                reading=args.gains_reading,
-                position=PositionGains(kp=args.kp, kd=args.kd),
-                attitude_ff=args.attitude_ff,
-                tilt_rate_ff=args.tilt_rate_ff,
-            ),
-        )
+        cfg = fields.from_flat(RunConfig, given)
         cfg.make_gait()  # validates the gait (file, period, scale) before anything runs
         return cfg
     except ValueError as exc:  # GaitFileError is a ValueError
         raise CliError(str(exc)) from None
+
+
+def compile_notice() -> None:
+    """Say once, on stderr, when this run compiles the core's kernels (the first run after an
+    install or an edit of the core; later runs load them from the cache)."""
+    from ..core import jit
+
+    if jit.ENABLED and jit.NEW_CACHE and not getattr(compile_notice, "done", False):
+        compile_notice.done = True  # type: ignore[attr-defined]
+        print(f"tiltrotor: compiling the core's kernels into {jit.cache_dir()} (first run after an "
+              "install or an edit of the core; about 10 s, cached afterwards)",
+              file=sys.stderr, flush=True)  # fmt: skip
 
 
 def print_json(obj: Any) -> None:

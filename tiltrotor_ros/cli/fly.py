@@ -7,8 +7,15 @@ import sys
 import time
 from pathlib import Path
 
-from ..nodes.parameters import EXECUTORS
-from .common import CliError, add_run_flags, positive_float, print_json, run_config_from_args
+from ..graph.parameters import EXECUTORS
+from .common import (
+    CliError,
+    add_run_flags,
+    compile_notice,
+    positive_float,
+    print_json,
+    run_config_from_args,
+)
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
@@ -74,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     from ..orchestrate import FlightError, fly
 
     cfg = run_config_from_args(args)  # validates the gait too
+    compile_notice()
     table = cfg.gait_table()
     bag = (
         Path(args.bag)

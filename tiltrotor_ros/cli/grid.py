@@ -16,7 +16,7 @@ from ..experiments.grid import (
     run_grid,
     write_tables,
 )
-from .common import CliError, finite_float, positive_float, print_json
+from .common import CliError, compile_notice, finite_float, positive_float, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_extra and full:
         cells += extra_cells(args.decouplers)
     out = Path(args.out)
+    compile_notice()
     rows = run_grid(cells, engine=args.engine, jobs=args.jobs, duration=args.duration, sup_start=args.sup_start,
                     out=out, progress=progress_bar)  # fmt: skip
     written = write_tables(rows, out)

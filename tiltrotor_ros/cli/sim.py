@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from ..engine import simulate
-from .common import CliError, add_run_flags, print_json, run_config_from_args
+from ..engine.run import BACKENDS
+from .common import CliError, add_run_flags, compile_notice, print_json, run_config_from_args
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -15,6 +16,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Fly one run in-process and print the paper's metric.",
     )
     add_run_flags(ap)
+    ap.add_argument(
+        "--backend", choices=BACKENDS, default="auto",
+        help="numba: the compiled kernels (auto: when numba is installed); python: the same "
+        "source interpreted (slow, for stepping through the equations)",
+    )  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument(
         "--bag",
@@ -27,12 +33,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     cfg = run_config_from_args(args)  # validates the gait too
+    compile_notice()
     if args.bag:
         from ..bag.engine_bag import simulate_to_bag
         from ..bag.writer import BagExistsError
 
         try:
-            result = simulate_to_bag(cfg, args.bag, overwrite=args.overwrite)
+            result = simulate_to_bag(cfg, args.bag, overwrite=args.overwrite, backend=args.backend)
         except BagExistsError as exc:
             raise CliError(str(exc)) from None
     else:

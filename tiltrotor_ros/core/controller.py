@@ -1,6 +1,7 @@
 """Feedback-linearization controller with dynamic extension (Section 3.1, Appendix A).
 
-One call maps (observation, tilt set point, reference sample) to the commanded rotor speeds:
+One call maps (observation, rotor speeds, tilt set point, reference sample) to the commanded
+rotor speeds:
 
 1. outer position loop -> commanded lateral acceleration (``decouplers``);
 2. attitude-position decoupler (conventional or modified) -> (phi_r, theta_r);
@@ -18,31 +19,35 @@ not invert Dbar. It solves the row-normalized system by damped least squares
 U = A^T (A A^T + lambda^2 I)^-1 b with lambda = ``damping`` and raises the SINGULAR flag. Any
 non-finite intermediate makes it hold the current rotor speeds (U = 0) and raise NONFINITE, so
 no NaN or inf ever leaves the controller.
+
+Kernel arguments: ``obs`` the plant's 13-vector (``plant``), ``omega`` the rotor speeds, ``alpha``
+and ``alpha_dot`` the gait set point, ``ref`` [4, 4] the reference, rows (x, y, z, yaw), columns
+(value, first, second, third derivative), ``p`` a ``params.Vehicle`` and ``k`` a ``Controller``
+kernel tuple. The result is written to ``out`` (layout ``OUT_*``).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
+from functools import cached_property
 
-from .decouplers import DECOUPLERS, attitude_from_acceleration, hover_lateral_force
-from .decoupling import decoupling_matrix
+import numpy as np
+
+from . import fields
+from .decouplers import DECOUPLERS, MODIFIED, attitude_from_acceleration, lateral_force, outer_loop
+from .decoupling import decoupling_into
+from .fields import declared
 from .gains import PAPER_GAINS, READINGS, GainTable, Reading, error_coefficients
-from .linalg4 import damped_solve, hadamard_normalized_det, solve_det
-from .model import (
-    body_wrench,
-    matvec34,
-    signed_square,
-    sin_cos,
-    thrust_matrix_sc,
-    torque_matrix_sc,
-)
+from .jit import kernel
+from .linalg4 import damped_solve_into, hadamard_normalized, solve_into
+from .model import rate_sin_cos, signed_square, sin_cos, wrench
 from .params import SPIN, VehicleParams
-from .plant import Observation
+from .plant import OBS_POS0, OBS_QUAT0, OBS_RATES0, OBS_VEL0, Observation
 from .references import RefSample
-from .state import quat_to_rot, rot_to_euler, wrap_angle
+from .state import quat_to_rot, rot_to_euler, rotate, wrap_angle
 
 # Status bits (also published on the controller status topic).
 SINGULAR = 1  # Dbar nearly singular: damped least squares used instead of the inverse
@@ -59,8 +64,20 @@ STATUS_NAMES = {
     TILT_REF_CLIPPED: "tilt_ref_clipped",
 }
 
-AttitudeFF = Literal["none", "rate"]
-RefSampleAxis = tuple[float, float, float, float]  # value and three time derivatives
+ATTITUDE_FF: tuple[str, ...] = ("none", "rate")
+FF_RATE = 1  # kernel code of "rate", the index in ATTITUDE_FF
+
+# Output layout of ``control``.
+OUT_CMD0 = 0  # 4 commanded signed rotor speeds [rad/s]
+OUT_ACCEL0 = 4  # 4 applied U = (cmd - Omega) / dt [rad/s^2]
+OUT_DET = 8  # det Dbar
+OUT_DET_NORMALIZED = 9  # det Dbar / prod(row norms)
+OUT_STATUS = 10  # status bits, as a float
+OUT_ATT0 = 11  # (phi_r, theta_r, psi_r) [rad]
+OUT_Z_REF = 14  # [m]
+OUT_LATERAL0 = 15  # (F_X, F_Y) [N]
+OUT_ACCEL_CMD0 = 17  # commanded world (X'', Y'') [m/s^2]
+OUT_SIZE = 19
 
 
 def status_names(bits: int) -> list[str]:
@@ -69,66 +86,292 @@ def status_names(bits: int) -> list[str]:
 
 @dataclass(frozen=True)
 class PositionGains:
-    """Outer-loop gains **[assumption, calibrated]**: k_p [1/s^2], k_d [1/s] on X and Y. The
-    defaults put the walk (1/3, T = 1 s, line) at the paper's 2.47 m / 0.19 m (README)."""
+    """Outer-loop gains on X and Y. The defaults put the walk (1/3, T = 1 s, line) at the
+    paper's 2.47 m / 0.19 m (README, *Reproduction*)."""
 
-    kp: float = 0.25
-    kd: float = 1.5
+    kp: float = declared(
+        0.25, "outer-loop position gain k_p", unit="1/s^2", source="calibrated", ge=0.0
+    )
+    kd: float = declared(
+        1.5, "outer-loop velocity gain k_d", unit="1/s", source="calibrated", ge=0.0
+    )
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.kp) and math.isfinite(self.kd)):
-            raise ValueError(f"position gains must be finite, got kp={self.kp!r}, kd={self.kd!r}")
+        fields.validate(self)
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Everything the controller needs besides the vehicle parameters.
+    """Everything the controller needs besides the vehicle parameters (see each field's doc;
+    ``tilt_rate_ff`` True is a documented deviation: the set point's alpha-dot is known)."""
 
-    decoupler: ``conventional`` or ``modified`` (eqs. (12)-(14)).
-    gains, reading: the (A2)-(A4) table and how it is read (see ``gains``).
-    position: outer-loop gains. attitude_ff: ``rate`` feeds the first time derivative of
-    (phi_r, theta_r) forward (computed from the model's acceleration and alpha-dot), ``none``
-    treats the attitude references as constants. tilt_rate_ff: add the alpha-dot terms that
-    eq. (8) drops (d/dt of I_B^-1 tau(alpha) w and e3^T R F(alpha) w / m through alpha) to Ma
-    (default True, a deviation: the set point's alpha-dot is known); False is the paper's model.
-    max_tilt_ref_rad: clip of |phi_r|, |theta_r|.
-    singular_threshold: on the normalized |det Dbar|. damping: lambda of the damped solve.
-    omega_min, omega_max: rotor speed magnitude limits [rad/s]. dt: control period [s].
-    """
-
-    decoupler: str = "modified"
-    gains: GainTable = PAPER_GAINS
-    reading: Reading = "cascade"
-    position: PositionGains = field(default_factory=PositionGains)
-    attitude_ff: AttitudeFF = "rate"
-    tilt_rate_ff: bool = True
-    max_tilt_ref_rad: float = 0.5
-    singular_threshold: float = 1e-3
-    damping: float = 0.05
-    omega_min: float = 10.0
-    omega_max: float = 2000.0
-    dt: float = 1e-3
+    decoupler: str = declared(
+        "modified", "attitude-position decoupler", choices=DECOUPLERS, source="paper"
+    )
+    gains: GainTable = declared(default_factory=lambda: PAPER_GAINS, doc="the (A2)-(A4) table",
+                                prefix="gains_", source="paper")  # fmt: skip
+    reading: Reading = declared("cascade", "how the (A2)-(A4) table is read", choices=READINGS,
+                                name="gains_reading", source="project", kernel=False)  # fmt: skip
+    position: PositionGains = declared(default_factory=PositionGains, doc="outer position loop")
+    attitude_ff: str = declared("rate", "feed-forward of the attitude references' rate",
+                                choices=ATTITUDE_FF, source="project")  # fmt: skip
+    tilt_rate_ff: bool = declared(True, "add the alpha-dot terms eq. (8) drops to Ma (false: the paper's model)",
+                                  source="project")  # fmt: skip
+    max_tilt_ref_rad: float = declared(
+        0.5, "clip of |phi_r|, |theta_r|", unit="rad", source="project", gt=0.0
+    )
+    singular_threshold: float = declared(1e-3, "normalized |det Dbar| below which the guard engages",
+                                         source="project", ge=0.0)  # fmt: skip
+    damping: float = declared(
+        0.05, "damped-least-squares lambda of the guard", source="project", ge=0.0
+    )
+    omega_min: float = declared(
+        10.0, "smallest commanded |omega|", unit="rad/s", source="project", ge=0.0
+    )
+    omega_max: float = declared(
+        2000.0, "largest commanded |omega|", unit="rad/s", source="project", gt=0.0
+    )
+    dt: float = declared(1e-3, "control period", unit="s", source="paper", gt=0.0, expose=False)
 
     def __post_init__(self) -> None:
-        if self.decoupler not in DECOUPLERS:
+        fields.validate(self)
+        if not self.omega_min < self.omega_max:
             raise ValueError(
-                f"unknown decoupler {self.decoupler!r}; choose one of {', '.join(DECOUPLERS)}"
+                f"need omega_min < omega_max, got {self.omega_min!r} and {self.omega_max!r}"
             )
-        if self.reading not in READINGS:
-            raise ValueError(
-                f"unknown gain reading {self.reading!r}; choose one of {', '.join(READINGS)}"
-            )
-        if self.attitude_ff not in ("none", "rate"):
-            raise ValueError(f"attitude_ff must be 'none' or 'rate', got {self.attitude_ff!r}")
-        if not (self.dt > 0 and 0 <= self.omega_min < self.omega_max < math.inf):
-            raise ValueError("need dt > 0 and 0 <= omega_min < omega_max (finite)")
-        if not (0 < self.max_tilt_ref_rad < math.inf):
-            raise ValueError(
-                f"max_tilt_ref_rad must be finite and > 0, got {self.max_tilt_ref_rad!r}"
-            )
-        for name in ("singular_threshold", "damping"):
-            if not (0 <= getattr(self, name) < math.inf):
-                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
+
+    @cached_property
+    def kernel(self) -> Controller:  # type: ignore[valid-type]
+        """This configuration as the kernels take it (``Controller``)."""
+        c2, c1, c0 = error_coefficients(self.gains, self.reading)
+        return fields.to_kernel(self, Controller, c2=tuple(map(float, c2)),
+                                c1=tuple(map(float, c1)), c0=tuple(map(float, c0)))  # fmt: skip
+
+
+# The kernels' view: every kernel field of ControllerConfig by its flat name (``k.kp``,
+# ``k.decoupler`` as a code) and the error polynomial's coefficients per channel.
+Controller = fields.kernel_tuple(ControllerConfig, "Controller", __name__, extra=("c2", "c1", "c0"))
+
+
+# What the model says at the observed state: R (row-major), (phi, theta, psi), world velocity,
+# tilt sines and cosines, w = Omega |Omega|, body force, world acceleration, body angular
+# acceleration (SI units).
+Kinematics = namedtuple("Kinematics", "R euler V s c w fb acc wdot")
+
+
+@kernel
+def kinematics(obs, omega, alpha, p):
+    """The ``Kinematics`` of an observation at rotor speeds ``omega`` and tilts ``alpha``."""
+    R = quat_to_rot(obs[OBS_QUAT0], obs[OBS_QUAT0 + 1], obs[OBS_QUAT0 + 2], obs[OBS_QUAT0 + 3])
+    euler = rot_to_euler(R)
+    V = rotate(R, obs[OBS_VEL0], obs[OBS_VEL0 + 1], obs[OBS_VEL0 + 2])
+    w = signed_square(omega[0], omega[1], omega[2], omega[3])
+    s, c = sin_cos(alpha[0], alpha[1], alpha[2], alpha[3])
+    fb, tb = wrench(s, c, w, p)
+    m = p.mass_kg
+    a = rotate(R, fb[0], fb[1], fb[2])
+    acc = (a[0] / m, a[1] / m, a[2] / m - p.gravity)
+    ix, iy, iz = p.inertia
+    wdot = (tb[0] / ix, tb[1] / iy, tb[2] / iz)
+    return Kinematics(R, euler, V, s, c, w, fb, acc, wdot)
+
+
+@kernel
+def attitude_reference(obs, kin, alpha_dot, ref, p, k):
+    """Steps 1-2: (status, phi_r, phi_r', theta_r, theta_r', X''_c, Y''_c, F_X, F_Y)."""
+    psi = kin.euler[2]
+    V, acc = kin.V, kin.acc
+    g, m = p.gravity, p.mass_kg
+    status = 0
+    ax = outer_loop(k.kp, k.kd, ref[0], obs[OBS_POS0], V[0])
+    ay = outer_loop(k.kp, k.kd, ref[1], obs[OBS_POS0 + 1], V[1])
+    ff_rate = k.attitude_ff == FF_RATE
+    fx = fy = fxd = fyd = 0.0
+    if k.decoupler == MODIFIED:
+        ok, fx, fy, fxd, fyd = lateral_force(kin.s, kin.c, alpha_dot, ff_rate, p)
+        if not ok:
+            status |= LATERAL_FORCE_SINGULAR
+    phi_r, theta_r = attitude_from_acceleration(ax, ay, psi, fx, fy, g, m)
+    phi_rd = theta_rd = 0.0
+    if ff_rate:
+        # d/dt of the outer loop is the outer loop one derivative up.
+        axd = outer_loop(k.kp, k.kd, ref[0, 1:], V[0], acc[0])
+        ayd = outer_loop(k.kp, k.kd, ref[1, 1:], V[1], acc[1])
+        psid = obs[OBS_RATES0 + 2]
+        phi_rd, theta_rd = attitude_from_acceleration(axd, ayd, psi, fxd, fyd, g, m)
+        sp, cp = math.sin(psi), math.cos(psi)
+        phi_rd += (ax * cp + ay * sp) * psid / g
+        theta_rd += (-ax * sp + ay * cp) * psid / g
+    lim = k.max_tilt_ref_rad
+    if abs(phi_r) > lim:
+        phi_r, phi_rd = math.copysign(lim, phi_r), 0.0
+        status |= TILT_REF_CLIPPED
+    if abs(theta_r) > lim:
+        theta_r, theta_rd = math.copysign(lim, theta_r), 0.0
+        status |= TILT_REF_CLIPPED
+    return status, phi_r, phi_rd, theta_r, theta_rd, ax, ay, fx, fy
+
+
+@kernel
+def drift(obs, kin, alpha_dot, p, tilt_rate_ff):
+    """Ma of eq. (9), (0, 0, 0, e3^T R (omega_B x F w) / m), plus, with ``tilt_rate_ff``, the
+    alpha-dot terms eq. (8) drops: d/dt through alpha of I_B^-1 tau(alpha) w (attitude rows)
+    and of e3^T R F(alpha) w / m (Z row). Returns the four rows."""
+    R, fb = kin.R, kin.fb
+    wb0, wb1, wb2 = obs[OBS_RATES0], obs[OBS_RATES0 + 1], obs[OBS_RATES0 + 2]
+    m = p.mass_kg
+    ix, iy, iz = p.inertia
+    e3R = (R[6], R[7], R[8])
+    cx = wb1 * fb[2] - wb2 * fb[1]
+    cy = wb2 * fb[0] - wb0 * fb[2]
+    cz = wb0 * fb[1] - wb1 * fb[0]
+    ma0 = ma1 = ma2 = 0.0
+    ma3 = (e3R[0] * cx + e3R[1] * cy + e3R[2] * cz) / m
+    if tilt_rate_ff:
+        sd, cd = rate_sin_cos(kin.s, kin.c, alpha_dot)
+        fbd, tbd = wrench(sd, cd, kin.w, p)
+        ma0 += tbd[0] / ix
+        ma1 += tbd[1] / iy
+        ma2 += tbd[2] / iz
+        ma3 += (e3R[0] * fbd[0] + e3R[1] * fbd[1] + e3R[2] * fbd[2]) / m
+    return ma0, ma1, ma2, ma3
+
+
+@kernel
+def rotor_command(obs, omega, kin, alpha_dot, refs, p, k, out):
+    """Steps 3-5 for output references ``refs`` [4, 4] (phi, theta, psi, Z): writes the command,
+    U, det, det_normalized into ``out``; returns the status bits it raised."""
+    R, euler = kin.R, kin.euler
+    status = 0
+    wb0, wb1, wb2 = obs[OBS_RATES0], obs[OBS_RATES0 + 1], obs[OBS_RATES0 + 2]
+    y = (euler[0], euler[1], euler[2], obs[OBS_POS0 + 2])
+    yd = (wb0, wb1, wb2, kin.V[2])
+    ydd = (kin.wdot[0], kin.wdot[1], kin.wdot[2], kin.acc[2])
+    v = np.empty(4)
+    for i in range(4):
+        e0 = wrap_angle(refs[i, 0] - y[i]) if i == 2 else refs[i, 0] - y[i]
+        v[i] = (refs[i, 3] + k.c2[i] * (refs[i, 2] - ydd[i]) + k.c1[i] * (refs[i, 1] - yd[i])
+                + k.c0[i] * e0)  # fmt: skip
+
+    # Dbar U = v - Ma (eq. (10)).
+    ma0, ma1, ma2, ma3 = drift(obs, kin, alpha_dot, p, k.tilt_rate_ff)
+    e3R = (R[6], R[7], R[8])
+    b = np.array([v[0] - ma0, v[1] - ma1, v[2] - ma2, v[3] - ma3])
+    D = np.empty((4, 4))
+    decoupling_into(kin.s, kin.c, e3R, omega, p, D)
+    U = np.empty(4)
+    ok, det = solve_into(D, b, U)
+    det_n = hadamard_normalized(D, det)
+    if not ok or not (abs(det_n) >= k.singular_threshold):
+        status |= SINGULAR
+        Dn = np.empty((4, 4))
+        bn = np.empty(4)
+        for i in range(4):
+            acc2 = 0.0
+            for j in range(4):
+                acc2 += D[i, j] * D[i, j]
+            nrm = math.sqrt(acc2)
+            if nrm == 0.0:
+                nrm = 1.0
+            for j in range(4):
+                Dn[i, j] = D[i, j] / nrm
+            bn[i] = b[i] / nrm
+        damped_solve_into(Dn, bn, k.damping, U)
+
+    # Physical command.
+    dt = k.dt
+    cmd = np.empty(4)
+    for i in range(4):
+        cmd[i] = omega[i] + U[i] * dt
+    finite = math.isfinite(det)
+    for i in range(4):
+        finite = finite and math.isfinite(cmd[i]) and math.isfinite(v[i])
+    if not finite:
+        status |= NONFINITE
+        om_ok = True
+        for i in range(4):
+            om_ok = om_ok and math.isfinite(omega[i])
+        for i in range(4):
+            cmd[i] = omega[i] if om_ok else SPIN[i] * k.omega_min
+        if not math.isfinite(det):
+            det = 0.0
+        if not math.isfinite(det_n):
+            det_n = 0.0
+    for i in range(4):
+        mag = SPIN[i] * cmd[i]
+        if mag < k.omega_min or mag > k.omega_max:
+            status |= SATURATED
+            cmd[i] = SPIN[i] * min(max(mag, k.omega_min), k.omega_max)
+    accel_ok = True
+    for i in range(4):
+        out[OUT_ACCEL0 + i] = (cmd[i] - omega[i]) / dt
+        accel_ok = accel_ok and math.isfinite(out[OUT_ACCEL0 + i])
+    for i in range(4):
+        out[OUT_CMD0 + i] = cmd[i]
+        if not accel_ok:
+            out[OUT_ACCEL0 + i] = 0.0
+    out[OUT_DET] = det
+    out[OUT_DET_NORMALIZED] = det_n
+    return status
+
+
+@kernel
+def finish(status, refs, ax, ay, fx, fy, out):
+    """The reported references and outer-loop values into ``out`` (non-finite ones as 0 with
+    NONFINITE raised), and the status bits."""
+    a0, a1, a2 = refs[0, 0], refs[1, 0], refs[2, 0]
+    if not (math.isfinite(a0) and math.isfinite(a1) and math.isfinite(a2) and math.isfinite(ax)
+            and math.isfinite(ay) and math.isfinite(fx) and math.isfinite(fy)):  # fmt: skip
+        status |= NONFINITE
+        a0 = a0 if math.isfinite(a0) else 0.0
+        a1 = a1 if math.isfinite(a1) else 0.0
+        a2 = a2 if math.isfinite(a2) else 0.0
+        ax = ax if math.isfinite(ax) else 0.0
+        ay = ay if math.isfinite(ay) else 0.0
+        fx = fx if math.isfinite(fx) else 0.0
+        fy = fy if math.isfinite(fy) else 0.0
+    z_ref = refs[3, 0]
+    out[OUT_ATT0], out[OUT_ATT0 + 1], out[OUT_ATT0 + 2] = a0, a1, a2
+    out[OUT_Z_REF] = z_ref if math.isfinite(z_ref) else 0.0
+    out[OUT_LATERAL0], out[OUT_LATERAL0 + 1] = fx, fy
+    out[OUT_ACCEL_CMD0], out[OUT_ACCEL_CMD0 + 1] = ax, ay
+    out[OUT_STATUS] = float(status)
+
+
+@kernel
+def control(obs, omega, alpha, alpha_dot, ref, p, k, out):
+    """One control step (the module docstring); the result into ``out`` (``OUT_*``)."""
+    kin = kinematics(obs, omega, alpha, p)
+    status, phi_r, phi_rd, theta_r, theta_rd, ax, ay, fx, fy = attitude_reference(
+        obs, kin, alpha_dot, ref, p, k
+    )
+    refs = np.empty((4, 4))
+    refs[0, 0], refs[0, 1], refs[0, 2], refs[0, 3] = phi_r, phi_rd, 0.0, 0.0
+    refs[1, 0], refs[1, 1], refs[1, 2], refs[1, 3] = theta_r, theta_rd, 0.0, 0.0
+    for j in range(4):
+        refs[2, j] = ref[3, j]  # psi: the reference's yaw
+        refs[3, j] = ref[2, j]  # Z
+    status |= rotor_command(obs, omega, kin, alpha_dot, refs, p, k, out)
+    finish(status, refs, ax, ay, fx, fy, out)
+
+
+@kernel
+def control_attitude(obs, omega, alpha, alpha_dot, ref, att, p, k, out):
+    """``control`` with the (phi, theta) reference axes given (``att`` [2, 4]: value and three
+    derivatives each) instead of the decoupler's: step responses, attitude flying."""
+    kin = kinematics(obs, omega, alpha, p)
+    status, _, _, _, _, ax, ay, fx, fy = attitude_reference(obs, kin, alpha_dot, ref, p, k)
+    refs = np.empty((4, 4))
+    for j in range(4):
+        refs[0, j] = att[0, j]
+        refs[1, j] = att[1, j]
+        refs[2, j] = ref[3, j]
+        refs[3, j] = ref[2, j]
+    status |= rotor_command(obs, omega, kin, alpha_dot, refs, p, k, out)
+    finish(status, refs, ax, ay, fx, fy, out)
+
+
+# -- typed adapters ------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -157,9 +400,39 @@ class ControlOutput:
     def singular(self) -> bool:
         return bool(self.status & SINGULAR)
 
+    @classmethod
+    def from_vector(cls, out: np.ndarray) -> ControlOutput:
+        o = out.tolist()
+        return cls(
+            rotor_cmd=tuple(o[OUT_CMD0 : OUT_CMD0 + 4]),  # type: ignore[arg-type]
+            rotor_accel=tuple(o[OUT_ACCEL0 : OUT_ACCEL0 + 4]),  # type: ignore[arg-type]
+            det=o[OUT_DET],
+            det_normalized=o[OUT_DET_NORMALIZED],
+            status=int(o[OUT_STATUS]),
+            attitude_ref=tuple(o[OUT_ATT0 : OUT_ATT0 + 3]),  # type: ignore[arg-type]
+            z_ref=o[OUT_Z_REF],
+            lateral_force=tuple(o[OUT_LATERAL0 : OUT_LATERAL0 + 2]),  # type: ignore[arg-type]
+            accel_cmd=tuple(o[OUT_ACCEL_CMD0 : OUT_ACCEL_CMD0 + 2]),  # type: ignore[arg-type]
+        )
 
-def _finite(values: Sequence[float]) -> bool:
-    return all(math.isfinite(v) for v in values)
+
+def output_dynamics(
+    obs: Observation,
+    tilt: Sequence[float],
+    tilt_rate: Sequence[float],
+    p: VehicleParams,
+    tilt_rate_ff: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(Dbar [4, 4], Ma [4]) of y''' = Dbar U + Ma at an observation (with its rotor speeds) and
+    a gait set point, as the controller computes them (``tilt_rate_ff``: with the alpha-dot
+    terms)."""
+    o = obs.vector()
+    omega = np.array(obs.rotor_speeds, dtype=float)
+    kin = kinematics(o, omega, np.array(tilt, dtype=float), p.kernel)
+    ma = np.array(drift(o, kin, np.array(tilt_rate, dtype=float), p.kernel, tilt_rate_ff))
+    D = np.empty((4, 4))
+    decoupling_into(kin.s, kin.c, kin.R[6:9], omega, p.kernel, D)
+    return D, ma
 
 
 def control_step(
@@ -169,138 +442,18 @@ def control_step(
     ref: RefSample,
     cfg: ControllerConfig,
     p: VehicleParams,
-    attitude_override: tuple[RefSampleAxis, RefSampleAxis] | None = None,
+    attitude_override: tuple[Sequence[float], Sequence[float]] | None = None,
 ) -> ControlOutput:
-    """Commanded rotor speeds for one 1 kHz step (see the module docstring).
-
-    ``tilt``/``tilt_rate`` are the gait scheduler's set point for the step (rad, rad/s).
-    ``attitude_override`` replaces the decoupler's (phi, theta) reference axes (value and three
-    derivatives each); used by step-response tests and by users flying attitude directly.
-    """
-    status = 0
-    g, m = p.gravity, p.mass_kg
-    R = quat_to_rot(*obs.orientation)
-    phi, theta, psi = rot_to_euler(R)
-    vb = obs.velocity_body
-    V = (
-        R[0] * vb[0] + R[1] * vb[1] + R[2] * vb[2],
-        R[3] * vb[0] + R[4] * vb[1] + R[5] * vb[2],
-        R[6] * vb[0] + R[7] * vb[1] + R[8] * vb[2],
-    )
-    pos = obs.position
-    wb = obs.rates_body
-    omega = obs.rotor_speeds
-    alpha = tuple(tilt)
-    fb, tb = body_wrench(alpha, omega, p)
-    acc = (
-        (R[0] * fb[0] + R[1] * fb[1] + R[2] * fb[2]) / m,
-        (R[3] * fb[0] + R[4] * fb[1] + R[5] * fb[2]) / m,
-        (R[6] * fb[0] + R[7] * fb[1] + R[8] * fb[2]) / m - g,
-    )
-    ix, iy, iz = p.inertia
-    wdot = (tb[0] / ix, tb[1] / iy, tb[2] / iz)
-
-    # 1-2. Outer loop and decoupler.
-    kp, kd = cfg.position.kp, cfg.position.kd
-    rx, ry = ref.x, ref.y
-    ax = rx[2] + kd * (rx[1] - V[0]) + kp * (rx[0] - pos[0])
-    ay = ry[2] + kd * (ry[1] - V[1]) + kp * (ry[0] - pos[1])
-    fx = fy = fxd = fyd = 0.0
-    if cfg.decoupler == "modified":
-        lf = hover_lateral_force(alpha, tilt_rate if cfg.attitude_ff == "rate" else None, p)
-        if not lf.ok:
-            status |= LATERAL_FORCE_SINGULAR
-        fx, fy, fxd, fyd = lf.fx, lf.fy, lf.fx_dot, lf.fy_dot
-    phi_r, theta_r = attitude_from_acceleration(ax, ay, psi, fx, fy, p)
-    phi_rd = theta_rd = 0.0
-    if cfg.attitude_ff == "rate":
-        axd = rx[3] + kd * (rx[2] - acc[0]) + kp * (rx[1] - V[0])
-        ayd = ry[3] + kd * (ry[2] - acc[1]) + kp * (ry[1] - V[1])
-        psid = wb[2]
-        phi_rd, theta_rd = attitude_from_acceleration(axd, ayd, psi, fxd, fyd, p)
-        sp, cp = math.sin(psi), math.cos(psi)
-        phi_rd += (ax * cp + ay * sp) * psid / g
-        theta_rd += (-ax * sp + ay * cp) * psid / g
-    lim = cfg.max_tilt_ref_rad
-    if abs(phi_r) > lim:
-        phi_r, phi_rd, status = math.copysign(lim, phi_r), 0.0, status | TILT_REF_CLIPPED
-    if abs(theta_r) > lim:
-        theta_r, theta_rd, status = math.copysign(lim, theta_r), 0.0, status | TILT_REF_CLIPPED
-    refs = [(phi_r, phi_rd, 0.0, 0.0), (theta_r, theta_rd, 0.0, 0.0), ref.yaw, ref.z]
-    if attitude_override is not None:
-        refs[0], refs[1] = attitude_override
-
-    # 3. PD law (A1).
-    y = (phi, theta, psi, pos[2])
-    yd = (wb[0], wb[1], wb[2], V[2])
-    ydd = (wdot[0], wdot[1], wdot[2], acc[2])
-    c2, c1, c0 = error_coefficients(cfg.gains, cfg.reading)
-    v = []
-    for i in range(4):
-        r0, r1, r2, r3 = refs[i]
-        e0 = wrap_angle(r0 - y[i]) if i == 2 else r0 - y[i]
-        v.append(r3 + c2[i] * (r2 - ydd[i]) + c1[i] * (r1 - yd[i]) + c0[i] * e0)
-
-    # 4. Dbar U = v - Ma, Ma = (0, 0, 0, e3^T R (omega_B x F w) / m).
-    e3R = (R[6], R[7], R[8])
-    cx = wb[1] * fb[2] - wb[2] * fb[1]
-    cy = wb[2] * fb[0] - wb[0] * fb[2]
-    cz = wb[0] * fb[1] - wb[1] * fb[0]
-    ma_z = (e3R[0] * cx + e3R[1] * cy + e3R[2] * cz) / m
-    ma = [0.0, 0.0, 0.0, ma_z]
-    if cfg.tilt_rate_ff:
-        ss, cc = sin_cos(alpha)
-        sd = [cc[j] * tilt_rate[j] for j in range(4)]
-        cd = [-ss[j] * tilt_rate[j] for j in range(4)]
-        w = signed_square(omega)
-        fbd = matvec34(thrust_matrix_sc(sd, cd, p.kf), w)
-        tbd = matvec34(torque_matrix_sc(sd, cd, p.kf, p.km, p.arm_m), w)
-        ma[0] += tbd[0] / ix
-        ma[1] += tbd[1] / iy
-        ma[2] += tbd[2] / iz
-        ma[3] += (e3R[0] * fbd[0] + e3R[1] * fbd[1] + e3R[2] * fbd[2]) / m
-    b = (v[0] - ma[0], v[1] - ma[1], v[2] - ma[2], v[3] - ma[3])
-    D = decoupling_matrix(alpha, e3R, omega, p)
-    U, det = solve_det(D, b)
-    det_n = hadamard_normalized_det(D, det)
-    if U is None or not (abs(det_n) >= cfg.singular_threshold):
-        status |= SINGULAR
-        norms = [math.sqrt(sum(a * a for a in row)) or 1.0 for row in D]
-        Dn = [[a / norms[i] for a in D[i]] for i in range(4)]
-        bn = [b[i] / norms[i] for i in range(4)]
-        U = damped_solve(Dn, bn, cfg.damping)
-
-    # 5. Physical command.
-    dt = cfg.dt
-    cmd = [omega[i] + U[i] * dt for i in range(4)]
-    if not (_finite(cmd) and _finite(v) and math.isfinite(det)):
-        status |= NONFINITE
-        cmd = list(omega) if _finite(omega) else [s * cfg.omega_min for s in SPIN]
-        det = det if math.isfinite(det) else 0.0
-        det_n = det_n if math.isfinite(det_n) else 0.0
-    for i in range(4):
-        mag = SPIN[i] * cmd[i]
-        if mag < cfg.omega_min or mag > cfg.omega_max:
-            status |= SATURATED
-            cmd[i] = SPIN[i] * min(max(mag, cfg.omega_min), cfg.omega_max)
-    accel = tuple((cmd[i] - omega[i]) / dt for i in range(4))
-    if not _finite(accel):
-        accel = (0.0, 0.0, 0.0, 0.0)
-    att = (refs[0][0], refs[1][0], refs[2][0])
-    if not (_finite(att) and _finite((ax, ay, fx, fy))):
-        status |= NONFINITE
-        att = tuple(a if math.isfinite(a) else 0.0 for a in att)
-        ax, ay = (a if math.isfinite(a) else 0.0 for a in (ax, ay))
-        fx, fy = (f if math.isfinite(f) else 0.0 for f in (fx, fy))
-    z_ref = refs[3][0] if math.isfinite(refs[3][0]) else 0.0
-    return ControlOutput(
-        rotor_cmd=tuple(cmd),  # type: ignore[arg-type]
-        rotor_accel=accel,  # type: ignore[arg-type]
-        det=det,
-        det_normalized=det_n,
-        status=status,
-        attitude_ref=att,  # type: ignore[arg-type]
-        z_ref=z_ref,
-        lateral_force=(fx, fy),
-        accel_cmd=(ax, ay),
-    )
+    """Commanded rotor speeds for one step (see the module docstring), with the observation's
+    rotor speeds as the dynamic extension's state. ``tilt``/``tilt_rate``: the gait set point
+    (rad, rad/s). ``attitude_override`` replaces the decoupler's (phi, theta) reference axes
+    (value and three derivatives each)."""
+    out = np.empty(OUT_SIZE)
+    args = (obs.vector(), np.array(obs.rotor_speeds, dtype=float), np.array(tilt, dtype=float),
+            np.array(tilt_rate, dtype=float), ref.array())  # fmt: skip
+    if attitude_override is None:
+        control(*args, p.kernel, cfg.kernel, out)
+    else:
+        att = np.array(attitude_override, dtype=float)
+        control_attitude(*args, att, p.kernel, cfg.kernel, out)
+    return ControlOutput.from_vector(out)

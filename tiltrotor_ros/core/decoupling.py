@@ -7,8 +7,9 @@ has relative degree three: y''' = Dbar U + Ma, **[derived]** (notes section 2)::
     Ma   = [0, 0, 0, (1/m) e3^T R hat(omega_B) F(alpha) w]^T
 
 As in the paper, the attitude rows read Euler-angle derivatives as body rates and take
-alpha-dot = 0 (eq. (8)). The attitude enters only through e3^T R = (-s theta, s phi c theta,
-c phi c theta), so yaw drops out of det Dbar.
+alpha-dot = 0 (eq. (8)); the controller adds the alpha-dot terms to Ma as an option. The
+attitude enters only through e3^T R = (-s theta, s phi c theta, c phi c theta), so yaw drops
+out of det Dbar.
 """
 
 from __future__ import annotations
@@ -16,9 +17,39 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from .linalg4 import det as det4
-from .model import thrust_matrix, torque_matrix
+import numpy as np
+
+from .jit import kernel
+from .linalg4 import solve_into
+from .model import sin_cos, thrust_matrix, torque_matrix
 from .params import VehicleParams
+
+
+@kernel
+def output_matrix_into(s, c, e3R, p, A):
+    """A(alpha, R) into ``A`` [4, 4], with Dbar = A * 2 diag(|Omega|): rows I_B^-1 tau(alpha)
+    and e3^T R F(alpha) / m (``s``, ``c``: sines and cosines of the tilts)."""
+    F = thrust_matrix(s, c, p.kf)
+    T = torque_matrix(s, c, p.kf, p.km, p.arm_m)
+    ix, iy, iz = p.inertia
+    m = p.mass_kg
+    for j in range(4):
+        A[0, j] = T[0][j] / ix
+        A[1, j] = T[1][j] / iy
+        A[2, j] = T[2][j] / iz
+        A[3, j] = (e3R[0] * F[0][j] + e3R[1] * F[1][j] + e3R[2] * F[2][j]) / m
+
+
+@kernel
+def decoupling_into(s, c, e3R, omega, p, D):
+    """Dbar of eq. (9) into ``D`` [1/s per rad/s^2 for attitude rows, m/s^3 per rad/s^2 for Z]."""
+    output_matrix_into(s, c, e3R, p, D)
+    for i in range(4):
+        for j in range(4):
+            D[i, j] = D[i, j] * (2.0 * abs(omega[j]))
+
+
+# -- typed adapters ------------------------------------------------------------------------
 
 
 def e3_rot(phi: float, theta: float) -> tuple[float, float, float]:
@@ -26,31 +57,22 @@ def e3_rot(phi: float, theta: float) -> tuple[float, float, float]:
     return (-math.sin(theta), math.sin(phi) * math.cos(theta), math.cos(phi) * math.cos(theta))
 
 
-def output_matrix(
-    alpha: Sequence[float], e3R: Sequence[float], p: VehicleParams
-) -> tuple[tuple[float, float, float, float], ...]:
-    """A(alpha, R) with Dbar = A * 2 diag(|Omega|): rows I_B^-1 tau(alpha) and e3^T R F(alpha)/m."""
-    F = thrust_matrix(alpha, p.kf)
-    T = torque_matrix(alpha, p.kf, p.km, p.arm_m)
-    ix, iy, iz = p.inertia
-    m = p.mass_kg
-    r0, r1, r2 = e3R
-    zrow = tuple((r0 * F[0][j] + r1 * F[1][j] + r2 * F[2][j]) / m for j in range(4))
-    return (
-        tuple(v / ix for v in T[0]),
-        tuple(v / iy for v in T[1]),
-        tuple(v / iz for v in T[2]),
-        zrow,
-    )  # type: ignore[return-value]
+def output_matrix(alpha: Sequence[float], e3R: Sequence[float], p: VehicleParams) -> np.ndarray:
+    """A(alpha, R) [4, 4] (see ``output_matrix_into``)."""
+    A = np.empty((4, 4))
+    s, c = sin_cos(*(float(a) for a in alpha))
+    output_matrix_into(s, c, tuple(float(v) for v in e3R), p.kernel, A)
+    return A
 
 
 def decoupling_matrix(
     alpha: Sequence[float], e3R: Sequence[float], omega: Sequence[float], p: VehicleParams
-) -> tuple[tuple[float, float, float, float], ...]:
-    """Dbar of eq. (9) [1/s per rad/s^2 for attitude rows, m/s^3 per rad/s^2 for Z]."""
-    A = output_matrix(alpha, e3R, p)
-    s = [2.0 * abs(o) for o in omega]
-    return tuple(tuple(row[j] * s[j] for j in range(4)) for row in A)  # type: ignore[return-value]
+) -> np.ndarray:
+    """Dbar of eq. (9) [4, 4] at tilts ``alpha``, attitude row ``e3R`` and rotor speeds ``omega``."""
+    D = np.empty((4, 4))
+    s, c = sin_cos(*(float(a) for a in alpha))
+    decoupling_into(s, c, tuple(float(v) for v in e3R), np.array(omega, dtype=float), p.kernel, D)
+    return D
 
 
 def decoupling_det(alpha: Sequence[float], phi: float, theta: float, p: VehicleParams) -> float:
@@ -58,11 +80,12 @@ def decoupling_det(alpha: Sequence[float], phi: float, theta: float, p: VehicleP
 
     This is the left side of the paper's eq. (15) up to one positive constant; at zero attitude,
     of eq. (11)."""
-    return det4(output_matrix(alpha, e3_rot(phi, theta), p))
+    return solve_into(output_matrix(alpha, e3_rot(phi, theta), p), np.zeros(4), np.empty(4))[1]
 
 
 def eq11(alpha: Sequence[float]) -> float:
-    """Left side of the paper's eq. (11), transcribed as printed (zero-attitude condition)."""
+    """Left side of the paper's eq. (11), transcribed as printed (zero-attitude condition); the
+    tests hold it against ``decoupling_det`` (same zero set, one positive factor)."""
     s1, s2, s3, s4 = (math.sin(a) for a in alpha)
     c1, c2, c3, c4 = (math.cos(a) for a in alpha)
     return (

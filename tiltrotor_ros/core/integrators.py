@@ -1,44 +1,60 @@
-"""Fixed-step explicit Runge-Kutta integrators.
+"""Fixed-step explicit Runge-Kutta integration of the model (``model.derivative``).
 
 ``bs3`` is Bogacki-Shampine, the tableau of MATLAB/Simulink's fixed-step ``ode3`` that the
 paper used at 1 ms [paper, Section 5]; ``rk4`` is the classic fourth-order method (option).
-Both take f(t, x, u, params) with the input u held constant over the step.
+The input u is held constant over the step.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 
-Derivative = Callable[[float, np.ndarray, np.ndarray, Any], np.ndarray]
+from .jit import kernel
+from .model import derivative
+
+INTEGRATORS: tuple[str, ...] = ("bs3", "rk4")
+BS3, RK4 = 0, 1  # kernel codes, the index in INTEGRATORS
 
 
-def bs3_step(f: Derivative, t: float, x: np.ndarray, u: np.ndarray, h: float, p: Any) -> np.ndarray:
-    """One Bogacki-Shampine (ode3) step: third order, three stages."""
-    k1 = f(t, x, u, p)
-    k2 = f(t + 0.5 * h, x + (0.5 * h) * k1, u, p)
-    k3 = f(t + 0.75 * h, x + (0.75 * h) * k2, u, p)
-    return x + h * ((2.0 / 9.0) * k1 + (1.0 / 3.0) * k2 + (4.0 / 9.0) * k3)
+@kernel
+def bs3(x, u, p, h, out):
+    """One Bogacki-Shampine (ode3) step of length ``h`` from ``x`` into ``out``."""
+    n = x.shape[0]
+    k1, k2, k3, xs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    derivative(x, u, p, k1)
+    for i in range(n):
+        xs[i] = x[i] + (0.5 * h) * k1[i]
+    derivative(xs, u, p, k2)
+    for i in range(n):
+        xs[i] = x[i] + (0.75 * h) * k2[i]
+    derivative(xs, u, p, k3)
+    for i in range(n):
+        out[i] = x[i] + h * ((2.0 / 9.0) * k1[i] + (1.0 / 3.0) * k2[i] + (4.0 / 9.0) * k3[i])
 
 
-def rk4_step(f: Derivative, t: float, x: np.ndarray, u: np.ndarray, h: float, p: Any) -> np.ndarray:
-    """One classic fourth-order Runge-Kutta step."""
-    k1 = f(t, x, u, p)
-    k2 = f(t + 0.5 * h, x + (0.5 * h) * k1, u, p)
-    k3 = f(t + 0.5 * h, x + (0.5 * h) * k2, u, p)
-    k4 = f(t + h, x + h * k3, u, p)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+@kernel
+def rk4(x, u, p, h, out):
+    """One classic fourth-order Runge-Kutta step of length ``h`` from ``x`` into ``out``."""
+    n = x.shape[0]
+    k1, k2, k3, k4, xs = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    derivative(x, u, p, k1)
+    for i in range(n):
+        xs[i] = x[i] + (0.5 * h) * k1[i]
+    derivative(xs, u, p, k2)
+    for i in range(n):
+        xs[i] = x[i] + (0.5 * h) * k2[i]
+    derivative(xs, u, p, k3)
+    for i in range(n):
+        xs[i] = x[i] + h * k3[i]
+    derivative(xs, u, p, k4)
+    for i in range(n):
+        out[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-INTEGRATORS: dict[str, Callable[..., np.ndarray]] = {"bs3": bs3_step, "rk4": rk4_step}
-
-
-def get_integrator(name: str) -> Callable[..., np.ndarray]:
+def integrator_code(name: str) -> int:
     try:
-        return INTEGRATORS[name]
-    except KeyError:
+        return INTEGRATORS.index(name)
+    except ValueError:
         raise ValueError(
             f"unknown integrator {name!r}; choose one of {', '.join(INTEGRATORS)}"
         ) from None

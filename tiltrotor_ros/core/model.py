@@ -1,9 +1,12 @@
-"""The tilt-rotor model, eqs. (1)-(6) of the paper, as a pure function f(t, x, u, params).
+"""The tilt-rotor model, eqs. (1)-(6) of the paper: the thrust and torque matrices and the state
+derivative, written once as kernels (``jit``).
 
 Thrust directions in the FLU body frame (unit vectors, each times K_f omega_i^2), derived from
 eq. (3) with the spin signs omega_1,3 < 0, omega_2,4 > 0:
 rotor 1 (+x arm) [0, -sin a1, cos a1], rotor 2 (+y) [sin a2, 0, cos a2],
 rotor 3 (-x) [0, sin a3, cos a3], rotor 4 (-y) [-sin a4, 0, cos a4].
+
+Matrices are tuples of rows; ``p`` is a ``params.Vehicle`` kernel tuple.
 """
 
 from __future__ import annotations
@@ -13,15 +16,36 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .jit import kernel
 from .params import VehicleParams
-from .state import STATE_SIZE, quat_to_rot
+from .state import QUAT0, RATES0, ROTORS0, STATE_SIZE, TILT0, quat_to_rot, rotate
 
-Matrix34 = tuple[tuple[float, float, float, float], ...]
+NAN = math.nan
 
 
-def thrust_matrix_sc(s: Sequence[float], c: Sequence[float], kf: float) -> Matrix34:
-    """F of eq. (3) written in s_i = sin(alpha_i), c_i = cos(alpha_i). Every entry is linear in
-    (s_i, c_i) of its own column, so passing (cos a * a_dot, -sin a * a_dot) gives dF/dt."""
+@kernel
+def sin_cos(a0, a1, a2, a3):
+    """((sin a_i), (cos a_i)); a non-finite angle gives NaN (never a domain error)."""
+    s0, c0 = (math.sin(a0), math.cos(a0)) if math.isfinite(a0) else (NAN, NAN)
+    s1, c1 = (math.sin(a1), math.cos(a1)) if math.isfinite(a1) else (NAN, NAN)
+    s2, c2 = (math.sin(a2), math.cos(a2)) if math.isfinite(a2) else (NAN, NAN)
+    s3, c3 = (math.sin(a3), math.cos(a3)) if math.isfinite(a3) else (NAN, NAN)
+    return (s0, s1, s2, s3), (c0, c1, c2, c3)
+
+
+@kernel
+def rate_sin_cos(s, c, ad):
+    """d/dt of (sin a_i, cos a_i) at rates ``ad``: (c_i ad_i, -s_i ad_i). Every entry of F and
+    tau is linear in its column's (s_j, c_j), so passing these for (s, c) gives dF/dt, dtau/dt."""
+    return (
+        (c[0] * ad[0], c[1] * ad[1], c[2] * ad[2], c[3] * ad[3]),
+        (-s[0] * ad[0], -s[1] * ad[1], -s[2] * ad[2], -s[3] * ad[3]),
+    )
+
+
+@kernel
+def thrust_matrix(s, c, kf):
+    """F of eq. (3) in s_i = sin(alpha_i), c_i = cos(alpha_i): body force [N] = F w."""
     s1, s2, s3, s4 = s
     c1, c2, c3, c4 = c
     return (
@@ -31,10 +55,9 @@ def thrust_matrix_sc(s: Sequence[float], c: Sequence[float], kf: float) -> Matri
     )
 
 
-def torque_matrix_sc(
-    s: Sequence[float], c: Sequence[float], kf: float, km: float, arm: float
-) -> Matrix34:
-    """tau of eq. (5) in (s_i, c_i); linear in them like ``thrust_matrix_sc``."""
+@kernel
+def torque_matrix(s, c, kf, km, arm):
+    """tau of eq. (5) in (s_i, c_i): body torque [N m] = tau w."""
     s1, s2, s3, s4 = s
     c1, c2, c3, c4 = c
     lk = arm * kf
@@ -45,61 +68,53 @@ def torque_matrix_sc(
     )
 
 
-def sin_cos(alpha: Sequence[float]) -> tuple[list[float], list[float]]:
-    return [math.sin(a) for a in alpha], [math.cos(a) for a in alpha]
+@kernel
+def signed_square(o0, o1, o2, o3):
+    """w = omega_i |omega_i| [rad^2/s^2], the input of eqs. (1) and (4)."""
+    return (o0 * abs(o0), o1 * abs(o1), o2 * abs(o2), o3 * abs(o3))
 
 
-def thrust_matrix(alpha: Sequence[float], kf: float) -> Matrix34:
-    """F(alpha), eq. (3): body force [N] = F(alpha) @ w with w_i = omega_i |omega_i|."""
-    s, c = sin_cos(alpha)
-    return thrust_matrix_sc(s, c, kf)
-
-
-def torque_matrix(alpha: Sequence[float], kf: float, km: float, arm: float) -> Matrix34:
-    """tau(alpha), eq. (5): body torque [N m] = tau(alpha) @ w."""
-    s, c = sin_cos(alpha)
-    return torque_matrix_sc(s, c, kf, km, arm)
-
-
-def signed_square(omega: Sequence[float]) -> tuple[float, float, float, float]:
-    """w = omega_i |omega_i| (rad^2/s^2), the input of eqs. (1) and (4)."""
-    return tuple(o * abs(o) for o in omega)  # type: ignore[return-value]
-
-
-def matvec34(M: Matrix34, v: Sequence[float]) -> tuple[float, float, float]:
+@kernel
+def matvec34(M, v):
     """3x4 matrix times a 4-vector."""
-    v1, v2, v3, v4 = v
-    return tuple(r[0] * v1 + r[1] * v2 + r[2] * v3 + r[3] * v4 for r in M)  # type: ignore[return-value]
-
-
-def body_wrench(
-    alpha: Sequence[float], omega: Sequence[float], p: VehicleParams
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(body force [N], body torque [N m]) produced by rotor speeds ``omega`` at tilts ``alpha``."""
-    w = signed_square(omega)
-    s, c = sin_cos(alpha)
-    return matvec34(thrust_matrix_sc(s, c, p.kf), w), matvec34(
-        torque_matrix_sc(s, c, p.kf, p.km, p.arm_m), w
+    return (
+        M[0][0] * v[0] + M[0][1] * v[1] + M[0][2] * v[2] + M[0][3] * v[3],
+        M[1][0] * v[0] + M[1][1] * v[1] + M[1][2] * v[2] + M[1][3] * v[3],
+        M[2][0] * v[0] + M[2][1] * v[1] + M[2][2] * v[2] + M[2][3] * v[3],
     )
 
 
-def derivative(t: float, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """State derivative dx/dt of the tilt-rotor (state layout in ``state``).
+@kernel
+def wrench(s, c, w, p):
+    """(body force [N], body torque [N m]) of rotor inputs w at tilts with sines/cosines s, c."""
+    return (
+        matvec34(thrust_matrix(s, c, p.kf), w),
+        matvec34(torque_matrix(s, c, p.kf, p.km, p.arm_m), w),
+    )
 
-    ``u`` = [d omega_1..4 / dt (rad/s^2), d alpha_1..4 / dt (rad/s)]: the rotor speeds and tilt
-    angles are states driven by their rates (the controller's dynamic extension U = omega-dot).
+
+@kernel
+def derivative(x, u, p, dx):
+    """dx/dt of the tilt-rotor into ``dx`` (state layout in ``state``).
+
+    ``u`` = [d omega_1..4 / dt (rad/s^2), d alpha_1..4 / dt (rad/s)]: rotor speeds and tilts are
+    states driven by their rates (the controller's dynamic extension U = omega-dot).
     Eq. (1): P'' = -g e3 + R F(alpha) w / m. Eq. (4): omega_B' = I_B^-1 tau(alpha) w (plus the
     gyroscopic term only if ``p.gyroscopic``). Eq. (6): R' = R hat(omega_B), here as the
-    quaternion kinematics q' = q (x) (0, omega_B) / 2. ``t`` is unused (time-invariant plant) and
-    kept for the standard f(t, x, u, params) signature.
-    """
-    _, _, _, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, o1, o2, o3, o4, a1, a2, a3, a4 = x.tolist()
-    fb, tb = body_wrench((a1, a2, a3, a4), (o1, o2, o3, o4), p)
-    R = quat_to_rot(qw, qx, qy, qz)
+    quaternion kinematics q' = q (x) (0, omega_B) / 2."""
+    w = signed_square(x[ROTORS0], x[ROTORS0 + 1], x[ROTORS0 + 2], x[ROTORS0 + 3])
+    s, c = sin_cos(x[TILT0], x[TILT0 + 1], x[TILT0 + 2], x[TILT0 + 3])
+    fb, tb = wrench(s, c, w, p)
+    qw, qx, qy, qz = x[QUAT0], x[QUAT0 + 1], x[QUAT0 + 2], x[QUAT0 + 3]
+    wx, wy, wz = x[RATES0], x[RATES0 + 1], x[RATES0 + 2]
+    a = rotate(quat_to_rot(qw, qx, qy, qz), fb[0], fb[1], fb[2])
     m = p.mass_kg
-    ax = (R[0] * fb[0] + R[1] * fb[1] + R[2] * fb[2]) / m
-    ay = (R[3] * fb[0] + R[4] * fb[1] + R[5] * fb[2]) / m
-    az = (R[6] * fb[0] + R[7] * fb[1] + R[8] * fb[2]) / m - p.gravity
+    dx[0] = x[3]
+    dx[1] = x[4]
+    dx[2] = x[5]
+    dx[3] = a[0] / m
+    dx[4] = a[1] / m
+    dx[5] = a[2] / m - p.gravity
     ix, iy, iz = p.inertia
     tx, ty, tz = tb
     if p.gyroscopic:
@@ -107,13 +122,30 @@ def derivative(t: float, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.n
         tx -= wy * hz - wz * hy
         ty -= wz * hx - wx * hz
         tz -= wx * hy - wy * hx
-    dx = np.empty(STATE_SIZE)
-    dx[0:3] = (vx, vy, vz)
-    dx[3:6] = (ax, ay, az)
     dx[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
     dx[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
     dx[8] = 0.5 * (qw * wy + qz * wx - qx * wz)
     dx[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
-    dx[10:13] = (tx / ix, ty / iy, tz / iz)
-    dx[13:21] = u
+    dx[10] = tx / ix
+    dx[11] = ty / iy
+    dx[12] = tz / iz
+    for j in range(8):
+        dx[ROTORS0 + j] = u[j]
+
+
+# -- typed adapters ------------------------------------------------------------------------
+
+
+def body_wrench(
+    alpha: Sequence[float], omega: Sequence[float], p: VehicleParams
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(body force [N], body torque [N m]) of rotor speeds ``omega`` at tilts ``alpha``."""
+    s, c = sin_cos(*(float(a) for a in alpha))
+    return wrench(s, c, signed_square(*(float(o) for o in omega)), p.kernel)
+
+
+def state_derivative(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """dx/dt (a new array) for state ``x`` and input ``u`` (see ``derivative``)."""
+    dx = np.empty(STATE_SIZE)
+    derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.kernel, dx)
     return dx

@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
+
+from . import fields
+from .fields import declared
 
 # Spin direction of each rotor: rotors 1 and 3 turn clockwise (omega < 0), 2 and 4
 # counter-clockwise (omega > 0). [paper] Section 2.
@@ -20,37 +24,46 @@ INITIAL_ROTOR_SPEED = 300.0
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Physical parameters.
+    """Physical parameters of the plant (and of the controller's model of it).
 
-    mass_kg: total mass m [kg]; arm_m: arm length L [m]; gravity: g [m/s^2];
-    kf: thrust coefficient K_f [N s^2/rad^2]; km: drag-torque coefficient K_m [N m s^2/rad^2];
-    inertia: diagonal of I_B [kg m^2] in the FLU body frame.
     gyroscopic: add the rigid-body term -I^-1 (omega x I omega) to eq. (4). The paper's eq. (4)
     (and the author's own model) omits it, so the default is False.
     """
 
-    mass_kg: float = 0.429
-    arm_m: float = 0.1785
-    gravity: float = 9.8
-    kf: float = 8.048e-6
-    km: float = 2.423e-7
-    inertia: tuple[float, float, float] = (2.24e-3, 2.99e-3, 4.80e-3)
-    gyroscopic: bool = False
+    mass_kg: float = declared(0.429, "total mass m", unit="kg", source="paper", gt=0.0)
+    arm_m: float = declared(0.1785, "arm length L", unit="m", source="paper", gt=0.0)
+    gravity: float = declared(
+        9.8, "gravitational acceleration g", unit="m/s^2", source="paper", gt=0.0
+    )
+    kf: float = declared(
+        8.048e-6, "thrust coefficient K_f", unit="N s^2/rad^2", source="paper", gt=0.0
+    )
+    km: float = declared(
+        2.423e-7, "drag-torque coefficient K_m", unit="N m s^2/rad^2", source="paper", gt=0.0
+    )
+    inertia: tuple[float, float, float] = declared(
+        (2.24e-3, 2.99e-3, 4.80e-3), "diagonal of I_B (FLU body frame)", unit="kg m^2",
+        source="paper", gt=0.0)  # fmt: skip
+    gyroscopic: bool = declared(
+        False, "add -I^-1 (w x I w) to eq. (4) (the paper omits it)", source="paper"
+    )
 
     def __post_init__(self) -> None:
-        for name in ("mass_kg", "arm_m", "gravity", "kf", "km"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"VehicleParams.{name} must be finite and > 0, got {value!r}")
-        if len(self.inertia) != 3 or not all(math.isfinite(v) and v > 0 for v in self.inertia):
-            raise ValueError(
-                f"VehicleParams.inertia must be three positive values, got {self.inertia!r}"
-            )
+        fields.validate(self)
 
     @property
     def hover_speed(self) -> float:
         """|omega| at which four untilted rotors carry the weight: sqrt(m g / (4 K_f)) [rad/s]."""
         return math.sqrt(self.mass_kg * self.gravity / (4.0 * self.kf))
+
+    @cached_property
+    def kernel(self) -> Vehicle:  # type: ignore[valid-type]
+        """These parameters as the kernels take them (``Vehicle``)."""
+        return fields.to_kernel(self, Vehicle)
+
+
+# What the kernels take: a named tuple with the same field names (``p.mass_kg``, ``p.inertia[0]``).
+Vehicle = fields.kernel_tuple(VehicleParams, "Vehicle", __name__)
 
 
 # The author's public parameter file has the unrounded inertia; selectable, not the default.

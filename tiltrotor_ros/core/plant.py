@@ -9,6 +9,10 @@ Contract of one step k -> k+1 (dt = 1 ms by default):
   controller's internal input U = Omega-dot is exactly what the plant integrates, and
   Omega_{k+1} = Omega_cmd;
 * the rigid body is integrated with ``bs3`` (ode3) or ``rk4``; the quaternion is re-normalized.
+
+The observation (what ``odom`` carries) is a 13-vector: position [m] (world), orientation
+quaternion (w, x, y, z) body->world, linear velocity in the FLU body frame [m/s] (REP-105 twist),
+body rates (p, q, r) [rad/s].
 """
 
 from __future__ import annotations
@@ -19,14 +23,56 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrators import get_integrator
-from .model import derivative
+from .integrators import BS3, bs3, integrator_code, rk4
+from .jit import kernel
 from .params import VehicleParams
-from .state import POS, QUAT, RATES, ROTORS, TILT, VEL, quat_to_rot
+from .state import QUAT0, RATES0, ROTORS0, STATE_SIZE, TILT0, VEL0, quat_to_rot, rotate_back
+
+# Observation layout.
+OBS_POS0, OBS_QUAT0, OBS_VEL0, OBS_RATES0 = 0, 3, 7, 10
+OBS_SIZE = 13
 
 
 class PlantInputError(ValueError):
     """A command or set point the plant refuses (wrong length, not finite)."""
+
+
+@kernel
+def step(x, cmd, alpha, alpha_dot, p, dt, method, out):
+    """Advance state ``x`` by ``dt`` into ``out`` (see the module docstring); ``method`` is an
+    integrator code (``integrators.BS3`` or ``RK4``)."""
+    x0 = x.copy()
+    u = np.empty(8)
+    for j in range(4):
+        x0[TILT0 + j] = alpha[j]
+    for j in range(4):
+        u[j] = (cmd[j] - x0[ROTORS0 + j]) / dt
+        u[4 + j] = alpha_dot[j]
+    if method == BS3:
+        bs3(x0, u, p, dt, out)
+    else:
+        rk4(x0, u, p, dt, out)
+    qw, qx, qy, qz = out[QUAT0], out[QUAT0 + 1], out[QUAT0 + 2], out[QUAT0 + 3]
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # scalar, fixed order: reproducible
+    out[QUAT0], out[QUAT0 + 1], out[QUAT0 + 2], out[QUAT0 + 3] = qw / n, qx / n, qy / n, qz / n
+    for j in range(4):
+        out[ROTORS0 + j] = cmd[j]
+
+
+@kernel
+def observe_into(x, obs):
+    """The observation of state ``x`` into ``obs``; world velocity is rotated into the body."""
+    R = quat_to_rot(x[QUAT0], x[QUAT0 + 1], x[QUAT0 + 2], x[QUAT0 + 3])
+    vb = rotate_back(R, x[VEL0], x[VEL0 + 1], x[VEL0 + 2])
+    for i in range(3):
+        obs[OBS_POS0 + i] = x[i]
+        obs[OBS_VEL0 + i] = vb[i]
+        obs[OBS_RATES0 + i] = x[RATES0 + i]
+    for i in range(4):
+        obs[OBS_QUAT0 + i] = x[QUAT0 + i]
+
+
+# -- typed adapters ------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -45,25 +91,28 @@ class Observation:
     rotor_speeds: tuple[float, float, float, float]
     tilt: tuple[float, float, float, float]
 
+    def vector(self) -> np.ndarray:
+        """The 13-vector the kernels take (see the module docstring)."""
+        return np.array(
+            (*self.position, *self.orientation, *self.velocity_body, *self.rates_body), dtype=float
+        )
+
+
+def observation(
+    obs: np.ndarray, rotor_speeds: Sequence[float], tilt: Sequence[float]
+) -> Observation:
+    o = obs.tolist()
+    return Observation(
+        tuple(o[0:3]), tuple(o[3:7]), tuple(o[7:10]), tuple(o[10:13]),  # type: ignore[arg-type]
+        tuple(float(v) for v in rotor_speeds), tuple(float(v) for v in tilt),  # type: ignore[arg-type]
+    )  # fmt: skip
+
 
 def observe(x: np.ndarray) -> Observation:
-    """The observation of state ``x``; world velocity is rotated into the body frame."""
-    qw, qx, qy, qz = x[QUAT].tolist()
-    R = quat_to_rot(qw, qx, qy, qz)
-    vx, vy, vz = x[VEL].tolist()
-    vb = (
-        R[0] * vx + R[3] * vy + R[6] * vz,
-        R[1] * vx + R[4] * vy + R[7] * vz,
-        R[2] * vx + R[5] * vy + R[8] * vz,
-    )
-    return Observation(
-        position=tuple(x[POS].tolist()),  # type: ignore[arg-type]
-        orientation=(qw, qx, qy, qz),
-        velocity_body=vb,
-        rates_body=tuple(x[RATES].tolist()),  # type: ignore[arg-type]
-        rotor_speeds=tuple(x[ROTORS].tolist()),  # type: ignore[arg-type]
-        tilt=tuple(x[TILT].tolist()),  # type: ignore[arg-type]
-    )
+    """The observation of state ``x``."""
+    obs = np.empty(OBS_SIZE)
+    observe_into(x, obs)
+    return observation(obs, x[ROTORS0 : ROTORS0 + 4], x[TILT0 : TILT0 + 4])
 
 
 def check_vector(name: str, values: Sequence[float], size: int = 4) -> tuple[float, ...]:
@@ -78,7 +127,6 @@ def check_vector(name: str, values: Sequence[float], size: int = 4) -> tuple[flo
 
 def plant_step(
     x: np.ndarray,
-    t: float,
     rotor_cmd: Sequence[float],
     tilt: Sequence[float],
     tilt_rate: Sequence[float],
@@ -86,18 +134,11 @@ def plant_step(
     dt: float = 1e-3,
     integrator: str = "bs3",
 ) -> np.ndarray:
-    """Advance the state from stamp ``t`` to ``t + dt`` (see the module docstring)."""
-    cmd = check_vector("rotor_cmd", rotor_cmd)
-    alpha = check_vector("tilt", tilt)
-    alpha_dot = check_vector("tilt_rate", tilt_rate)
-    x0 = x.copy()
-    x0[TILT] = alpha
-    u = np.empty(8)
-    u[0:4] = [(c - o) / dt for c, o in zip(cmd, x0[ROTORS].tolist(), strict=True)]
-    u[4:8] = alpha_dot
-    x1 = get_integrator(integrator)(derivative, t, x0, u, dt, p)
-    qw, qx, qy, qz = x1[QUAT].tolist()
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # scalar, fixed order: reproducible
-    x1[QUAT] = (qw / n, qx / n, qy / n, qz / n)
-    x1[ROTORS] = cmd
-    return x1
+    """The state one step of ``dt`` after ``x`` (a new array; see the module docstring)."""
+    cmd = np.array(check_vector("rotor_cmd", rotor_cmd))
+    alpha = np.array(check_vector("tilt", tilt))
+    alpha_dot = np.array(check_vector("tilt_rate", tilt_rate))
+    out = np.empty(STATE_SIZE)
+    step(np.asarray(x, dtype=float), cmd, alpha, alpha_dot, p.kernel, float(dt),
+         integrator_code(integrator), out)  # fmt: skip
+    return out

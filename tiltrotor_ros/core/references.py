@@ -7,17 +7,58 @@ uses up to the third for X and Y when the attitude feed-forward is on).
 * ``line``   : X_r = Y_r = 1.5 t, Z_r = 0, psi_r = 0 **[paper]** eq. (19)
 * ``circle`` : X_r = 5 cos(0.1 t), Y_r = 5 sin(0.1 t), Z_r = 0, psi_r = 0 **[paper]** eq. (20)
 * ``hover``  : a fixed set point (default the origin), as in the trot paper's set-point test.
+
+The formulas are one kernel, ``sample_into(kind, params, t, out)``; each reference class holds
+its kind and parameters and samples through it.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
+
+import numpy as np
+
+from .jit import kernel
 
 # One axis: (value, first, second, third derivative).
 Axis = tuple[float, float, float, float]
-_ZERO: Axis = (0.0, 0.0, 0.0, 0.0)
+
+REFERENCES: tuple[str, ...] = ("line", "circle", "hover")
+LINE, CIRCLE, HOVER = 0, 1, 2  # kernel codes, the index in REFERENCES
+
+
+@kernel
+def sample_into(kind, rp, t, out):
+    """The reference of ``kind`` with parameters ``rp`` at time ``t`` [s] into ``out`` [4, 4]:
+    rows (x, y, z, yaw), columns (value, first, second, third derivative)."""
+    for a in range(4):
+        for j in range(4):
+            out[a, j] = 0.0
+    if kind == LINE:
+        vx, vy, x0, y0, z = rp[0], rp[1], rp[2], rp[3], rp[4]
+        out[0, 0], out[0, 1] = x0 + vx * t, vx
+        out[1, 0], out[1, 1] = y0 + vy * t, vy
+        out[2, 0] = z
+    elif kind == CIRCLE:
+        r, w, z = rp[0], rp[1], rp[2]
+        c, s = math.cos(w * t), math.sin(w * t)
+        out[0, 0], out[0, 1], out[0, 2], out[0, 3] = (
+            r * c,
+            -r * w * s,
+            -r * w * w * c,
+            r * w * w * w * s,
+        )
+        out[1, 0], out[1, 1], out[1, 2], out[1, 3] = (
+            r * s,
+            r * w * c,
+            -r * w * w * s,
+            -r * w * w * w * c,
+        )
+        out[2, 0] = z
+    else:
+        out[0, 0], out[1, 0], out[2, 0], out[3, 0] = rp[0], rp[1], rp[2], rp[3]
 
 
 @dataclass(frozen=True)
@@ -29,16 +70,43 @@ class RefSample:
     z: Axis
     yaw: Axis
 
+    def array(self) -> np.ndarray:
+        """[4, 4]: rows (x, y, z, yaw), columns (value and three derivatives)."""
+        return np.array((self.x, self.y, self.z, self.yaw), dtype=float)
+
+    @classmethod
+    def from_array(cls, a: np.ndarray) -> RefSample:
+        x, y, z, yaw = (tuple(row) for row in a.tolist())
+        return cls(x, y, z, yaw)  # type: ignore[arg-type]
+
 
 class Reference(Protocol):
     name: str
+    kind: ClassVar[int]
+
+    def params(self) -> np.ndarray: ...
 
     def sample(self, t: float) -> RefSample: ...
 
 
+class _Sampled:
+    """Sampling through the kernel (shared by the reference classes)."""
+
+    def params(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def sample_array(self, t: float) -> np.ndarray:
+        out = np.empty((4, 4))
+        sample_into(self.kind, self.params(), float(t), out)  # type: ignore[attr-defined]
+        return out
+
+    def sample(self, t: float) -> RefSample:
+        return RefSample.from_array(self.sample_array(t))
+
+
 @dataclass(frozen=True)
-class LineReference:
-    """Uniform rectilinear motion, eq. (19): X = vx t + x0, Y = vy t + y0."""
+class LineReference(_Sampled):
+    """Uniform rectilinear motion, eq. (19): X = vx t + x0, Y = vy t + y0 [m, m/s]."""
 
     vx: float = 1.5
     vy: float = 1.5
@@ -46,54 +114,39 @@ class LineReference:
     y0: float = 0.0
     z: float = 0.0
     name: str = "line"
+    kind: ClassVar[int] = LINE
 
-    def sample(self, t: float) -> RefSample:
-        return RefSample(
-            (self.x0 + self.vx * t, self.vx, 0.0, 0.0),
-            (self.y0 + self.vy * t, self.vy, 0.0, 0.0),
-            (self.z, 0.0, 0.0, 0.0),
-            _ZERO,
-        )
+    def params(self) -> np.ndarray:
+        return np.array([self.vx, self.vy, self.x0, self.y0, self.z], dtype=float)
 
 
 @dataclass(frozen=True)
-class CircleReference:
-    """Uniform circular motion, eq. (20): X = r cos(w t), Y = r sin(w t)."""
+class CircleReference(_Sampled):
+    """Uniform circular motion, eq. (20): X = r cos(w t), Y = r sin(w t) [m, rad/s]."""
 
     radius: float = 5.0
     rate: float = 0.1
     z: float = 0.0
     name: str = "circle"
+    kind: ClassVar[int] = CIRCLE
 
-    def sample(self, t: float) -> RefSample:
-        r, w = self.radius, self.rate
-        c, s = math.cos(w * t), math.sin(w * t)
-        return RefSample(
-            (r * c, -r * w * s, -r * w * w * c, r * w * w * w * s),
-            (r * s, r * w * c, -r * w * w * s, -r * w * w * w * c),
-            (self.z, 0.0, 0.0, 0.0),
-            _ZERO,
-        )
+    def params(self) -> np.ndarray:
+        return np.array([self.radius, self.rate, self.z], dtype=float)
 
 
 @dataclass(frozen=True)
-class HoverReference:
-    """A fixed set point (x, y, z) with zero yaw."""
+class HoverReference(_Sampled):
+    """A fixed set point (x, y, z) [m] with yaw [rad]."""
 
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
     yaw: float = 0.0
     name: str = "hover"
+    kind: ClassVar[int] = HOVER
 
-    def sample(self, t: float) -> RefSample:
-        return RefSample(
-            (self.x, 0.0, 0.0, 0.0), (self.y, 0.0, 0.0, 0.0), (self.z, 0.0, 0.0, 0.0),
-            (self.yaw, 0.0, 0.0, 0.0),
-        )  # fmt: skip
-
-
-REFERENCES = ("line", "circle", "hover")
+    def params(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.z, self.yaw], dtype=float)
 
 
 def make_reference(name: str) -> Reference:

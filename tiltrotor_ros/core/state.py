@@ -12,6 +12,7 @@ The state is a flat ``numpy`` vector of 21 float64 values::
 The attitude is integrated as a quaternion and re-normalized after every step, so the
 rotation matrix R(q) stays orthonormal to rounding error over arbitrarily long flights.
 Euler angles follow the paper's eq. (2): R = Rz(psi) Ry(theta) Rx(phi) (Z-Y-X).
+Rotation matrices are row-major 9-tuples.
 """
 
 from __future__ import annotations
@@ -21,20 +22,29 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .jit import kernel
 from .params import INITIAL_ROTOR_SPEED, SPIN
 
+# Offsets of each block (the kernels index with these; the slices are for Python code).
+POS0, VEL0, QUAT0, RATES0, ROTORS0, TILT0 = 0, 3, 6, 10, 13, 17
 STATE_SIZE = 21
-POS = slice(0, 3)
-VEL = slice(3, 6)
-QUAT = slice(6, 10)
-RATES = slice(10, 13)
-ROTORS = slice(13, 17)
-TILT = slice(17, 21)
+POS = slice(POS0, POS0 + 3)
+VEL = slice(VEL0, VEL0 + 3)
+QUAT = slice(QUAT0, QUAT0 + 4)
+RATES = slice(RATES0, RATES0 + 3)
+ROTORS = slice(ROTORS0, ROTORS0 + 4)
+TILT = slice(TILT0, TILT0 + 4)
+
+NAN9 = (math.nan,) * 9
 
 
-def quat_to_rot(qw: float, qx: float, qy: float, qz: float) -> tuple[float, ...]:
-    """Row-major 3x3 rotation matrix (body->world) of a quaternion; the quaternion is normalized."""
+@kernel
+def quat_to_rot(qw, qx, qy, qz):
+    """Row-major 3x3 rotation matrix (body->world) of a quaternion, which is normalized first
+    (a zero quaternion gives NaNs)."""
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    if n == 0.0:
+        return NAN9
     qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
     xx, yy, zz = qx * qx, qy * qy, qz * qz
     xy, xz, yz = qx * qy, qx * qz, qy * qz
@@ -46,10 +56,37 @@ def quat_to_rot(qw: float, qx: float, qy: float, qz: float) -> tuple[float, ...]
     )  # fmt: skip
 
 
-def rot_to_euler(R: Sequence[float]) -> tuple[float, float, float]:
+@kernel
+def rot_to_euler(R):
     """(phi, theta, psi) [rad] of a row-major rotation matrix, Z-Y-X convention of eq. (2)."""
     r31 = max(-1.0, min(1.0, R[6]))
     return math.atan2(R[7], R[8]), -math.asin(r31), math.atan2(R[3], R[0])
+
+
+@kernel
+def rotate(R, v0, v1, v2):
+    """R v (body -> world for R body->world)."""
+    return (
+        R[0] * v0 + R[1] * v1 + R[2] * v2,
+        R[3] * v0 + R[4] * v1 + R[5] * v2,
+        R[6] * v0 + R[7] * v1 + R[8] * v2,
+    )
+
+
+@kernel
+def rotate_back(R, v0, v1, v2):
+    """R^T v (world -> body)."""
+    return (
+        R[0] * v0 + R[3] * v1 + R[6] * v2,
+        R[1] * v0 + R[4] * v1 + R[7] * v2,
+        R[2] * v0 + R[5] * v1 + R[8] * v2,
+    )
+
+
+@kernel
+def wrap_angle(a):
+    """Wrap an angle to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
@@ -63,11 +100,6 @@ def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, f
         cy * sp * cr + sy * cp * sr,
         sy * cp * cr - cy * sp * sr,
     )
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def initial_state(

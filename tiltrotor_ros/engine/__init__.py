@@ -1,6 +1,6 @@
-"""The in-process engine: flies one run of the core without ROS."""
+"""The in-process engine: flies one run of the core's kernels without ROS."""
 
-from .config import RunConfig
-from .run import RunResult, simulate
+from ..config import RunConfig
+from .run import History, RunResult, simulate, warm_up
 
-__all__ = ["RunConfig", "RunResult", "simulate"]
+__all__ = ["History", "RunConfig", "RunResult", "simulate", "warm_up"]

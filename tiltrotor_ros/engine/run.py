@@ -1,27 +1,51 @@
-"""The in-process loop: the same core calls, in the same order, as the node graph makes.
+"""The in-process engine: one run of the core's kernels (``loop.fly``), compiled or interpreted.
 
-Per step k (stamp t_k = k dt): observe the plant, sample the gait and the reference at t_k,
-compute the controller's command, record, then integrate the plant to t_{k+1}.
+Per step k (stamp t_k = k dt): sample the gait and the reference at t_k, observe the plant,
+compute the controller's command, record, then integrate the plant to t_{k+1}; the node graph
+makes the same calls in the same order, so both give the same numbers bit for bit.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.controller import STATUS_NAMES, ControlOutput, control_step
+from ..config import RunConfig
+from ..core import controller as ctl
+from ..core import jit
+from ..core.controller import STATUS_NAMES
+from ..core.integrators import integrator_code
 from ..core.metrics import position_error, rms_error, sup_error
-from ..core.plant import Observation, observe, plant_step
-from ..core.references import RefSample
+from ..core.plant import OBS_POS0, OBS_QUAT0, OBS_RATES0, OBS_SIZE, OBS_VEL0
 from ..core.state import initial_state
-from ..core.timebase import stamp_of_step, time_of
-from .config import RunConfig
+from .loop import fly
 
 DIVERGENCE_LIMIT_M = 1e4  # a run whose position leaves this box (or goes non-finite) diverged
+BACKENDS = ("auto", "python", "numba")
+
+
+@dataclass
+class History:
+    """Row i is stamp t_i: everything the contract's messages carry for that step."""
+
+    t: np.ndarray  # [N] s
+    obs: np.ndarray  # [N, 13] the plant's observation (core.plant layout)
+    rotor_speeds: np.ndarray  # [N, 4] rad/s at the stamp
+    tilt: np.ndarray  # [N, 4] rad, the gait's set point (applied at the start of the step)
+    tilt_rate: np.ndarray  # [N, 4] rad/s
+    reference: np.ndarray  # [N, 4, 4] rows x, y, z, yaw; value and three derivatives
+    control: np.ndarray  # [N, 19] the controller's output (core.controller OUT_* layout)
+
+    @classmethod
+    def empty(cls, n: int) -> History:
+        return cls(np.empty(n), np.empty((n, OBS_SIZE)), np.empty((n, 4)), np.empty((n, 4)),
+                   np.empty((n, 4)), np.empty((n, 4, 4)), np.empty((n, ctl.OUT_SIZE)))  # fmt: skip
+
+    def head(self, m: int) -> History:
+        return History(*(getattr(self, f)[:m] for f in self.__dataclass_fields__))
 
 
 @dataclass
@@ -30,22 +54,61 @@ class RunResult:
     computed there; the bag of a graph flight holds the same N rows), and a summary."""
 
     config: RunConfig
-    t: np.ndarray
-    position: np.ndarray  # [N, 3] m
-    orientation: np.ndarray  # [N, 4] (w, x, y, z)
-    velocity_body: np.ndarray  # [N, 3] m/s
-    rates_body: np.ndarray  # [N, 3] rad/s
-    rotor_speeds: np.ndarray  # [N, 4] rad/s
-    tilt: np.ndarray  # [N, 4] rad (applied at the start of each step)
-    ref_xy: np.ndarray  # [N, 2] m
-    rotor_cmd: np.ndarray  # [N, 4] rad/s
-    attitude_ref: np.ndarray  # [N, 3] rad
-    det_normalized: np.ndarray  # [N]
-    status_bits: np.ndarray  # [N] int
+    history: History
     steps: int
     status: str
     wall_time_s: float
+    compile_time_s: float = 0.0
     flags: dict[str, int] = field(default_factory=dict)
+
+    # Views of the histories (SI units; see History and the contract).
+    @property
+    def t(self) -> np.ndarray:
+        return self.history.t
+
+    @property
+    def position(self) -> np.ndarray:  # [N, 3] m, world
+        return self.history.obs[:, OBS_POS0 : OBS_POS0 + 3]
+
+    @property
+    def orientation(self) -> np.ndarray:  # [N, 4] (w, x, y, z) body->world
+        return self.history.obs[:, OBS_QUAT0 : OBS_QUAT0 + 4]
+
+    @property
+    def velocity_body(self) -> np.ndarray:  # [N, 3] m/s, FLU body
+        return self.history.obs[:, OBS_VEL0 : OBS_VEL0 + 3]
+
+    @property
+    def rates_body(self) -> np.ndarray:  # [N, 3] rad/s
+        return self.history.obs[:, OBS_RATES0 : OBS_RATES0 + 3]
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:  # [N, 4] rad/s
+        return self.history.rotor_speeds
+
+    @property
+    def tilt(self) -> np.ndarray:  # [N, 4] rad
+        return self.history.tilt
+
+    @property
+    def ref_xy(self) -> np.ndarray:  # [N, 2] m
+        return self.history.reference[:, 0:2, 0]
+
+    @property
+    def rotor_cmd(self) -> np.ndarray:  # [N, 4] rad/s
+        return self.history.control[:, ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4]
+
+    @property
+    def attitude_ref(self) -> np.ndarray:  # [N, 3] rad
+        return self.history.control[:, ctl.OUT_ATT0 : ctl.OUT_ATT0 + 3]
+
+    @property
+    def det_normalized(self) -> np.ndarray:  # [N]
+        return self.history.control[:, ctl.OUT_DET_NORMALIZED]
+
+    @property
+    def status_bits(self) -> np.ndarray:  # [N] int
+        return self.history.control[:, ctl.OUT_STATUS].astype(np.int64)
 
     @property
     def sim_time_s(self) -> float:
@@ -81,6 +144,7 @@ class RunResult:
             "steps": self.steps,
             "sim_time_s": self.sim_time_s,
             "wall_time_s": self.wall_time_s,
+            "compile_time_s": self.compile_time_s,
             "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
             "status": self.status,
             "flags": self.flags,
@@ -93,111 +157,62 @@ def _finite_or_none(v: object) -> object:
     return v
 
 
-Sink = Callable[[int, Observation, tuple, tuple, RefSample, ControlOutput], None]
-
-
-BACKENDS = ("auto", "python", "numba")
-
-
-def simulate(cfg: RunConfig, sink: Sink | None = None, backend: str = "auto") -> RunResult:
-    """Fly one run in-process; returns the histories and the summary.
-
-    ``sink(stamp_ns, obs, alpha, alpha_dot, ref, out)`` is called once per step (the bag writer).
-    ``backend``: ``python`` runs the core's functions step by step (what the nodes run);
-    ``numba`` runs the compiled transcription of the same loop (same numbers, bit for bit);
-    ``auto`` takes numba when it is installed and no sink is given."""
+def backend_loop(backend: str = "auto"):
+    """The loop kernel a backend runs: ``numba`` (compiled; ``auto`` when numba is there) or
+    ``python`` (the same source, interpreted)."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-    from . import fast
-
-    if backend == "numba" or (backend == "auto" and sink is None and fast.available()):
-        if sink is not None:
-            raise ValueError("the numba backend takes no per-step sink; use backend='python'")
-        if not fast.available():
-            raise ValueError("the numba backend needs numba: pip install numba")
-        return _simulate_kernel(cfg)
-    return _simulate_python(cfg, sink)
+    if backend == "numba" and not jit.ENABLED:
+        raise ValueError("the numba backend needs numba (pip install numba) and the JIT on "
+                         "(NUMBA_DISABLE_JIT unset)")  # fmt: skip
+    return jit.interpreted(fly) if backend == "python" else fly
 
 
-def _simulate_kernel(cfg: RunConfig) -> RunResult:
-    from .fast import run_kernel, warm_up
+def loop_args(cfg: RunConfig, n: int, hist: History) -> tuple:
+    gait = cfg.make_gait()
+    ref = cfg.make_reference()
+    vehicle = cfg.vehicle.kernel
+    x = initial_state(rotor_speed=cfg.initial_rotor_speed)
+    return (x, n, cfg.dt_ns, vehicle, vehicle, cfg.controller.kernel, gait.period_s, gait.knots,
+            gait.coef, gait.cubic, ref.kind, ref.params(), integrator_code(cfg.integrator),
+            DIVERGENCE_LIMIT_M, hist.t, hist.obs, hist.rotor_speeds, hist.tilt, hist.tilt_rate,
+            hist.reference, hist.control)  # fmt: skip
 
-    warm_up(cfg, DIVERGENCE_LIMIT_M)
+
+_compiled: set[tuple] = set()
+
+
+def warm_up(cfg: RunConfig) -> float:
+    """Compile the loop for ``cfg``'s argument types (or load it from the cache); returns the
+    seconds it took (0 when already done in this process)."""
+    if not jit.ENABLED:
+        return 0.0
+    key = (cfg.make_gait().cubic,)
+    if key in _compiled:
+        return 0.0
     start = time.perf_counter()
-    rows, diverged, out = run_kernel(cfg, DIVERGENCE_LIMIT_M)
+    fly(*loop_args(cfg, 0, History.empty(1)))
+    _compiled.add(key)
+    return time.perf_counter() - start
+
+
+def simulate(cfg: RunConfig, backend: str = "auto") -> RunResult:
+    """Fly one run in-process; returns the histories and the summary. ``backend``: see
+    ``backend_loop``."""
+    loop = backend_loop(backend)
+    compile_s = warm_up(cfg) if loop is fly else 0.0
+    hist = History.empty(cfg.steps)
+    args = loop_args(cfg, cfg.steps, hist)
+    start = time.perf_counter()
+    rows, diverged = loop(*args)
     wall = time.perf_counter() - start
-    t, pos, quat, vbody, rates, rotors, tilt, ref_xy, cmd, att, detn, bits = (a[:rows] for a in out)
-    return _result(cfg, t, pos, quat, vbody, rates, rotors, tilt, ref_xy, cmd, att, detn, bits,
-                   "diverged" if diverged else "ok", wall)  # fmt: skip
+    return _result(cfg, hist.head(rows), "diverged" if diverged else "ok", wall, compile_s)
 
 
-def _result(
-    cfg, t, pos, quat, vbody, rates, rotors, tilt, ref_xy, cmd, att, detn, bits, status, wall
-) -> RunResult:
-    m = len(t)
+def _result(cfg: RunConfig, hist: History, status: str, wall: float, compile_s: float) -> RunResult:
+    bits = hist.control[:, ctl.OUT_STATUS].astype(np.int64)
     flags = {name: int(np.count_nonzero(bits & bit)) for bit, name in STATUS_NAMES.items()}
     if status == "ok" and (flags["singular"] or flags["nonfinite"]):
         status = "singular" if flags["singular"] else "nonfinite"
-    return RunResult(
-        config=cfg, t=t, position=pos, orientation=quat, velocity_body=vbody, rates_body=rates,
-        rotor_speeds=rotors, tilt=tilt, ref_xy=ref_xy, rotor_cmd=cmd, attitude_ref=att,
-        det_normalized=detn, status_bits=bits, steps=m, status=status, wall_time_s=wall, flags=flags,
-    )  # fmt: skip
-
-
-def _simulate_python(cfg: RunConfig, sink: Sink | None) -> RunResult:
-    gait = cfg.make_gait()
-    ref = cfg.make_reference()
-    p, ctl = cfg.vehicle, cfg.controller
-    n = cfg.steps
-    dt = cfg.dt_ns / 1e9
-    x = initial_state(rotor_speed=cfg.initial_rotor_speed)
-
-    t = np.empty(n)
-    pos = np.empty((n, 3))
-    quat = np.empty((n, 4))
-    vbody = np.empty((n, 3))
-    rates = np.empty((n, 3))
-    rotors = np.empty((n, 4))
-    tilt = np.empty((n, 4))
-    ref_xy = np.empty((n, 2))
-    cmd = np.empty((n, 4))
-    att = np.empty((n, 3))
-    detn = np.empty(n)
-    bits = np.zeros(n, dtype=np.int64)
-
-    status = "ok"
-    start = time.perf_counter()
-    k = 0
-    for k in range(n):
-        stamp = stamp_of_step(k, cfg.dt_ns)
-        tk = time_of(stamp)
-        obs = observe(x)
-        alpha, alpha_dot = gait.sample(tk)
-        r = ref.sample(tk)
-        out = control_step(obs, alpha, alpha_dot, r, ctl, p)
-        t[k] = tk
-        pos[k] = obs.position
-        quat[k] = obs.orientation
-        vbody[k] = obs.velocity_body
-        rates[k] = obs.rates_body
-        rotors[k] = obs.rotor_speeds
-        tilt[k] = alpha
-        ref_xy[k] = (r.x[0], r.y[0])
-        cmd[k] = out.rotor_cmd
-        att[k] = out.attitude_ref
-        detn[k] = out.det_normalized
-        bits[k] = out.status
-        if sink is not None:
-            sink(stamp, obs, alpha, alpha_dot, r, out)
-        x = plant_step(x, tk, out.rotor_cmd, alpha, alpha_dot, p, dt, cfg.integrator)
-        if not (np.all(np.isfinite(x)) and np.max(np.abs(x[0:3])) < DIVERGENCE_LIMIT_M):
-            status = "diverged"
-            k += 1
-            break
-    else:
-        k = n
-    wall = time.perf_counter() - start
-    m = k  # rows recorded (stamps t_0 .. t_{m-1})
-    return _result(cfg, t[:m], pos[:m], quat[:m], vbody[:m], rates[:m], rotors[:m], tilt[:m], ref_xy[:m],
-                   cmd[:m], att[:m], detn[:m], bits[:m], status, wall)  # fmt: skip
+    return RunResult(config=cfg, history=hist, steps=len(hist.t), status=status, wall_time_s=wall,
+                     compile_time_s=compile_s, flags=flags)  # fmt: skip

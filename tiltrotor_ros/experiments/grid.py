@@ -17,8 +17,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from ..config import RunConfig
 from ..core.controller import ControllerConfig
-from ..engine.config import RunConfig
 
 PAPER_GAITS = ("walk", "run", "transverse_gallop", "rotary_gallop")
 LABELS = {"walk": "W", "run": "R", "transverse_gallop": "TG", "rotary_gallop": "RG", "trot": "T"}
@@ -109,8 +109,12 @@ def run_grid(cells: list[Cell], engine: str = "inprocess", jobs: int | None = No
     base = base or ControllerConfig()
     rows: list[dict[str, Any]] = []
     if engine == "inprocess":
+        from ..engine import warm_up
+
         jobs = jobs or os.cpu_count() or 1
         work = [(c, base, duration, sup_start) for c in cells]
+        if cells:  # compile once here (or load the cache), not in every worker at the same time
+            warm_up(cells[0].config(base, duration, sup_start))
         if jobs == 1:
             for i, w in enumerate(work):
                 rows.append(_run_inprocess(w))

@@ -23,9 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ..core.decouplers import _hover_matrix
-from ..core.linalg4 import solve_det
-from ..core.model import sin_cos, thrust_matrix_sc, torque_matrix_sc
+from ..core.decouplers import hover_input
+from ..core.decoupling import output_matrix
 from ..core.params import SPIN, VehicleParams
 from .schedule import Gait
 
@@ -36,14 +35,15 @@ def det_coefficients(alpha: np.ndarray, p: VehicleParams) -> np.ndarray:
     """k(alpha) for tilt vectors ``alpha`` [N, 4] (rad) -> [N, 3] (see the module docstring)."""
     alpha = np.atleast_2d(alpha)
     out = np.empty((alpha.shape[0], 3))
-    ix, iy, iz = p.inertia
     for n, a in enumerate(alpha):
-        s, c = sin_cos(a)
-        T = np.array(torque_matrix_sc(s, c, p.kf, p.km, p.arm_m)) / np.array([[ix], [iy], [iz]])
-        F = np.array(thrust_matrix_sc(s, c, p.kf)) / p.mass_kg
-        # det [T; z] = sum_j z_j C_j, with C_j the cofactors of the last row.
+        # Row j of A for e3^T R = e_j is (I_B^-1 tau rows; F row j / m): det is linear in the last
+        # row, so k_j = det of A with the last row F_j / m (the cofactor expansion along it).
+        T = output_matrix(a, (0.0, 0.0, 1.0), p)[:3]
         cof = np.array(
             [(-1.0) ** (3 + j) * np.linalg.det(np.delete(T, j, axis=1)) for j in range(4)]
+        )
+        F = np.array(
+            [output_matrix(a, e, p)[3] for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
         )
         out[n] = F @ cof
     return out
@@ -96,8 +96,7 @@ def hover_thrust_margin(alpha: np.ndarray, p: VehicleParams) -> np.ndarray:
     out = np.empty(len(alpha))
     w0 = p.hover_speed**2
     for n, a in enumerate(alpha):
-        s, c = sin_cos(a)
-        w, _ = solve_det(_hover_matrix(s, c, p), (0.0, 0.0, 0.0, p.gravity))
+        w = hover_input(a, p, min_normalized_det=0.0)
         out[n] = -math.inf if w is None else min(SPIN[i] * w[i] for i in range(4)) / w0
     return out
 

@@ -17,9 +17,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from msgs_schema.contract import TOPIC_BY_NAME, Qos
 
-from . import resources
-from .lookahead import Lookahead
-from .parameters import NODE_PARAMS
+from ..graph import resources
+from ..graph.lookahead import Lookahead
+from ..graph.parameters import NODE_PARAMS
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -48,20 +48,13 @@ def qos_profile(q: Qos) -> QoSProfile:
     )
 
 
-def _ptype(v: Any) -> int:
-    if isinstance(v, bool):
-        return ParameterType.PARAMETER_BOOL
-    if isinstance(v, int):
-        return ParameterType.PARAMETER_INTEGER
-    if isinstance(v, float):
-        return ParameterType.PARAMETER_DOUBLE
-    if isinstance(v, str):
-        return ParameterType.PARAMETER_STRING
-    if isinstance(v, list) and v and isinstance(v[0], str):
-        return ParameterType.PARAMETER_STRING_ARRAY
-    if isinstance(v, list):
-        return ParameterType.PARAMETER_DOUBLE_ARRAY
-    raise TypeError(f"unsupported parameter default {v!r}")
+_PTYPES = {
+    "bool": ParameterType.PARAMETER_BOOL,
+    "int": ParameterType.PARAMETER_INTEGER,
+    "float": ParameterType.PARAMETER_DOUBLE,
+    "str": ParameterType.PARAMETER_STRING,
+    "tuple": ParameterType.PARAMETER_DOUBLE_ARRAY,
+}
 
 
 def declare_parameters(node: Node, node_kind: str) -> dict[str, Any]:
@@ -69,7 +62,7 @@ def declare_parameters(node: Node, node_kind: str) -> dict[str, Any]:
     out = {}
     for p in NODE_PARAMS[node_kind]:
         desc = p.description + (f" (one of: {', '.join(p.choices)})" if p.choices else "")
-        d = ParameterDescriptor(description=desc, type=_ptype(p.default), read_only=True)
+        d = ParameterDescriptor(description=desc, type=_PTYPES[p.kind], read_only=True)
         try:
             node.declare_parameter(p.name, p.default, d)
             v = node.get_parameter(p.name).value

@@ -3,19 +3,23 @@ publish the core controller's rotor command and its status.
 
 The node keeps the dynamic extension's state, the rotor speeds Omega_k, as its previous command
 (the plant reaches each command exactly at the next stamp; Omega_0 = the ``initial_rotor_speed``
-parameter with the paper's spin signs). Everything else is the stateless core function.
+parameter with the paper's spin signs). Everything else is the core's ``control`` kernel,
+compiled, the same machine code the in-process engine runs.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 
-from ..core.controller import control_step
+from ..core import controller as ctl
 from ..core.params import SPIN
-from ..core.references import RefSample
+from ..core.plant import OBS_SIZE
+from ..graph import messages as G
+from ..graph.parameters import run_config_from
 from .common import (
     contract_publisher,
     contract_subscription,
@@ -23,17 +27,23 @@ from .common import (
     run_node,
     wait_acked,
 )
-from .convert import observation_from_odom, status_values
-from .parameters import controller_from, vehicle_from
 
 
 class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
-        p = declare_parameters(self, "controller")
-        self.cfg = controller_from(p)
-        self.vehicle = vehicle_from(p)
-        self.omega = tuple(s * float(p["initial_rotor_speed"]) for s in SPIN)
+        cfg = run_config_from("controller", declare_parameters(self, "controller"))
+        self.cfg = cfg.controller
+        self.params = (cfg.vehicle.kernel, cfg.controller.kernel)
+        self.omega = np.array([s * cfg.initial_rotor_speed for s in SPIN])
+        self.obs = np.empty(OBS_SIZE)
+        self.out = np.empty(ctl.OUT_SIZE)
+        # Compile (or load from the cache) before any endpoint exists: no peer waits on it.
+        self.obs[:] = 0.0
+        self.obs[3] = 1.0
+        ctl.control(
+            self.obs, self.omega, np.zeros(4), np.zeros(4), np.zeros((4, 4)), *self.params, self.out
+        )
         self.pending: dict[int, dict[str, bytes]] = {}
         self.pub_cmd = contract_publisher(self, C.ROTOR_CMD)
         self.pub_status = contract_publisher(self, C.CONTROLLER_STATUS)
@@ -54,11 +64,15 @@ class Controller(Node):
     def step(self, stamp: int, box: dict[str, bytes]) -> None:
         _, alpha, rate = M.decode_tilt_setpoint(box[C.TILT_SETPOINT])
         _, axes = M.decode_reference(box[C.REFERENCE])
-        _, obs = observation_from_odom(box[C.ODOM], self.omega, alpha)
-        out = control_step(obs, alpha, rate, RefSample(*axes), self.cfg, self.vehicle)
-        self.pub_cmd.publish(M.rotor_cmd(stamp, out.rotor_cmd, out.rotor_accel))
-        self.pub_status.publish(M.controller_status(stamp, status_values(out)))
-        self.omega = out.rotor_cmd
+        G.obs_vector_from_odom(box[C.ODOM], self.obs)
+        vehicle, k = self.params
+        out = self.out
+        ctl.control(
+            self.obs, self.omega, np.array(alpha), np.array(rate), np.array(axes), vehicle, k, out
+        )
+        self.pub_cmd.publish(G.rotor_cmd(stamp, out))
+        self.pub_status.publish(G.controller_status(stamp, out))
+        self.omega = out[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4].copy()
 
     def close(self) -> None:
         wait_acked([self.pub_cmd, self.pub_status])

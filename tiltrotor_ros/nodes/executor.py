@@ -31,7 +31,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 
-from .parameters import EXECUTORS
+from ..graph.parameters import EXECUTORS
 
 MAX_TAKES_PER_WAKE = 64  # per subscription, so one busy topic cannot starve the others
 

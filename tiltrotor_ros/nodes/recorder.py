@@ -16,6 +16,7 @@ from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
 
 from ..bag.writer import BagExistsError, BagWriter
+from ..graph.parameters import options_from
 from .common import (
     EXIT_BAD_INPUT,
     Batching,
@@ -30,11 +31,12 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         p = declare_parameters(self, "recorder")
-        self.expected = int(p["expected_steps"])
+        o = options_from("recorder", p)
+        self.expected = o.expected_steps
         self.batching = Batching(p)
-        meta = {"run_config": p["run_config"]} if p["run_config"] else {}
+        meta = {"run_config": o.run_config} if o.run_config else {}
         try:
-            self.bag = BagWriter.create(p["bag"], namespace=self.get_namespace(), chunk_size=int(p["chunk_size"]),
+            self.bag = BagWriter.create(o.bag, namespace=self.get_namespace(), chunk_size=o.chunk_size,
                                         run_metadata=meta)  # fmt: skip
         except (BagExistsError, OSError) as exc:
             raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None

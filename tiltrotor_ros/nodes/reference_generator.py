@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 
-from ..core.references import make_reference
+from ..config import RunConfig
 from ..core.timebase import time_of
-from .convert import reference_axes
 from .time_only import TimeOnlyNode
 
 
@@ -17,12 +14,12 @@ class ReferenceGenerator(TimeOnlyNode):
     NAME = "reference_generator"
     TOPIC = C.REFERENCE
 
-    def setup(self, p: dict[str, Any]) -> None:
-        self.ref = make_reference(p["reference"])
+    def setup(self, cfg: RunConfig) -> None:
+        self.ref = cfg.make_reference()
         self.get_logger().info(f"reference {self.ref.name}")
 
     def message(self, stamp: int) -> bytes:
-        return M.reference(stamp, reference_axes(self.ref, time_of(stamp)))
+        return M.reference(stamp, self.ref.sample_array(time_of(stamp)).tolist())
 
 
 def main(args: list[str] | None = None) -> int:

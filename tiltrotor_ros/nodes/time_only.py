@@ -4,13 +4,13 @@ time only. It answers each step's ``odom`` with its message at that stamp (and, 
 
 from __future__ import annotations
 
-from typing import Any
-
 from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 
+from ..config import RunConfig
+from ..graph.parameters import options_from, run_config_from
 from .common import (
     Batching,
     contract_publisher,
@@ -23,8 +23,8 @@ from .common import (
 
 
 class TimeOnlyNode(Node):
-    """Subclasses set ``NAME`` and ``TOPIC``, build their model in ``setup(p)`` and encode one
-    stamp's message in ``message(stamp)``."""
+    """Subclasses set ``NAME`` and ``TOPIC``, build their model from their part of the run in
+    ``setup(cfg)`` and encode one stamp's message in ``message(stamp)``."""
 
     NAME = ""
     TOPIC = ""
@@ -32,13 +32,15 @@ class TimeOnlyNode(Node):
     def __init__(self) -> None:
         super().__init__(self.NAME)
         p = declare_parameters(self, self.NAME)
-        self.setup(p)
+        options_from(self.NAME, p)  # validates them
+        self.setup(run_config_from(self.NAME, p))
+        self.message(0)  # compile the model (or load it from the cache) before any endpoint exists
         self.lookahead = lookahead_from(p)
         self.batching = Batching(p)
         self.pub = contract_publisher(self, self.TOPIC)
         contract_subscription(self, C.ODOM, self.on_odom)
 
-    def setup(self, p: dict[str, Any]) -> None:
+    def setup(self, cfg: RunConfig) -> None:
         raise NotImplementedError
 
     def message(self, stamp: int) -> bytes:

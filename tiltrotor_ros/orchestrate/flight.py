@@ -18,9 +18,9 @@ from typing import Any
 
 from msgs_schema.contract import DEFAULT_NAMESPACE
 
-from ..engine.config import RunConfig, config_record
-from ..nodes import resources
-from ..nodes.parameters import EXECUTORS, from_run_config, params_yaml
+from ..config import RunConfig, config_record
+from ..graph import resources
+from ..graph.parameters import EXECUTORS, from_run_config, params_yaml
 from .domains import DomainLease
 from .executables import ament_prefix_path, command
 
@@ -51,6 +51,7 @@ class FlightResult:
     logs: str = ""
     # Per node: {"cpu_s", "peak_rss_mb"} as the process reported at exit (None: it could not).
     processes: dict[str, dict[str, float] | None] = field(default_factory=dict)
+    compile_time_s: float = 0.0  # compiling the core's kernels before the nodes started
 
     def summary(self) -> dict[str, Any]:
         ev = self.evaluation
@@ -67,6 +68,7 @@ class FlightResult:
             "exit_codes": self.exit_codes,
             "message": self.message,
             "processes": self.processes,
+            "compile_time_s": self.compile_time_s,
             "evaluation": ev,
         }
 
@@ -127,6 +129,11 @@ def fly(
     Raises FlightError for problems before any node starts (bag exists, no free domain)."""
     if executor is not None and executor not in EXECUTORS:
         raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
+    from ..engine import warm_up
+
+    # Compile the core's kernels once here (or load them from the cache): the nodes then load
+    # them from the cache instead of compiling five at once while the plant's watchdog runs.
+    compile_s = warm_up(cfg)
     bag = Path(bag).resolve()
     if bag.exists() and any(bag.iterdir()):
         if not overwrite:
@@ -233,7 +240,7 @@ def fly(
         status=status, bag=str(bag), domain_id=domain, exit_codes=codes, steps=0,
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
         message=failure, logs=str(logdir),
-        processes={n: _resources(logdir / f"{n}.log") for n in procs},
+        processes={n: _resources(logdir / f"{n}.log") for n in procs}, compile_time_s=compile_s,
     )  # fmt: skip
     if bag.is_dir() and list(bag.glob("*.mcap")):
         from ..bag.repair import needs_recovery, recover

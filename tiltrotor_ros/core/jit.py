@@ -1,0 +1,183 @@
+"""One decorator for the numerical core: every equation is written once, as a *kernel*.
+
+A kernel is a plain Python function in the subset numba compiles (float64 arrays, scalars,
+tuples and the core's named tuples; no dataclasses, Optionals or other Python objects).
+``@kernel`` compiles it with numba (``njit``, cached on disk, Python's error model, no fast-math)
+so the engine, the plant node and the controller node all run the same machine code; the typed
+adapters (``VehicleParams``, ``ControllerConfig``, ``Observation``, ...) sit on top.
+
+The same source also runs interpreted:
+
+* with ``NUMBA_DISABLE_JIT=1``, or when numba is not installed, ``@kernel`` returns the function
+  itself: the whole core is plain Python;
+* in a normal process, ``interpreted(fn)`` returns ``fn``'s interpreted twin: the kernel modules
+  are executed once more from their own source files with ``@kernel`` as the identity, and every
+  reference from one kernel to another is pointed at its twin. ``--backend python`` runs that
+  twin, and the tests hold compiled against interpreted on random inputs.
+
+Compiled code is cached under ``cache_dir()`` in a folder named by a hash of the kernel
+sources (``KERNEL_SOURCES``): numba checks only the timestamp of a function's own file, so an
+edit to a kernel that others call would otherwise leave their cached code stale.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import shutil
+import sys
+import types
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]  # tiltrotor_ros/
+# Every file that defines a kernel or a kernel's argument type, relative to the package root. A
+# test checks that each module registering a kernel is listed, so the cache key cannot silently
+# miss one. (A change of an argument's type or layout is a cache miss by itself.)
+KERNEL_SOURCES: tuple[str, ...] = (
+    "core/jit.py",
+    "core/params.py",
+    "core/state.py",
+    "core/model.py",
+    "core/integrators.py",
+    "core/plant.py",
+    "core/linalg4.py",
+    "core/decoupling.py",
+    "core/decouplers.py",
+    "core/controller.py",
+    "core/references.py",
+    "gaits/schedule.py",
+    "engine/loop.py",
+)
+CACHE_KEEP = 3  # cache folders of older sources kept beside the current one
+
+try:  # numba is a dependency, but the core must still run (interpreted) without it
+    import numba
+    from numba.core import config as _numba_config
+    from numba.core.registry import CPUDispatcher as _Dispatcher
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    numba = None
+    _numba_config = None
+    _Dispatcher = ()
+
+ENABLED = numba is not None and not getattr(_numba_config, "DISABLE_JIT", False)
+
+_registered: list[str] = []  # kernel modules, in import order (dependencies first)
+NEW_CACHE = False  # True when this process made the cache folder: every kernel compiles first
+_twin_build = False  # True while the interpreted twins are executed
+
+
+def sources_hash() -> str:
+    """Hash of every kernel source file, numba's version and Python's (the cache key)."""
+    h = hashlib.sha256()
+    h.update(f"{getattr(numba, '__version__', '-')} {sys.version}".encode())
+    for rel in KERNEL_SOURCES:
+        path = PACKAGE_ROOT / rel
+        h.update(rel.encode())
+        h.update(path.read_bytes() if path.exists() else b"<missing>")
+    return h.hexdigest()[:16]
+
+
+def cache_root() -> Path:
+    """Where compiled kernels are kept: ``TILTROTOR_CACHE_DIR``, else ``NUMBA_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/tiltrotor_ros`` (``~/.cache/tiltrotor_ros``)."""
+    for var in ("TILTROTOR_CACHE_DIR", "NUMBA_CACHE_DIR"):
+        if os.environ.get(var):
+            return Path(os.environ[var]) / ("" if var == "TILTROTOR_CACHE_DIR" else "tiltrotor_ros")
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "tiltrotor_ros"
+
+
+def cache_dir() -> Path:
+    return cache_root() / f"numba-{sources_hash()}"
+
+
+def _use_cache_dir() -> None:
+    """Point numba's cache at this source version's folder (before any kernel is decorated);
+    on a new version, drop all but the newest ``CACHE_KEEP`` older folders."""
+    path = cache_dir()
+    try:
+        fresh = not path.exists()
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # unwritable: numba's own default (next to the sources, or no cache)
+    _numba_config.CACHE_DIR = str(path)
+    global NEW_CACHE
+    NEW_CACHE = fresh
+    if fresh:
+        old = sorted(
+            (p for p in path.parent.glob("numba-*") if p != path),
+            key=lambda p: p.stat().st_mtime,
+            reverse=True,
+        )
+        for p in old[CACHE_KEEP:]:
+            shutil.rmtree(p, ignore_errors=True)
+
+
+if ENABLED:
+    _use_cache_dir()
+
+
+def kernel(fn: F) -> F:
+    """Compile ``fn`` with numba (cached); the identity when the JIT is off."""
+    if _twin_build:
+        return fn
+    if fn.__module__ not in _registered:
+        _registered.append(fn.__module__)
+    if not ENABLED:
+        return fn
+    return numba.njit(cache=True, error_model="python")(fn)  # type: ignore[return-value]
+
+
+def registered_modules() -> tuple[str, ...]:
+    """The modules that define kernels (imported so far), dependencies first."""
+    return tuple(_registered)
+
+
+def is_compiled(fn: object) -> bool:
+    return ENABLED and isinstance(fn, _Dispatcher)
+
+
+_twins: dict[str, types.ModuleType] = {}
+
+
+def _build_twins() -> None:
+    """Execute every kernel module again from its source with ``@kernel`` as the identity, then
+    point each twin's references to kernels (and to kernel modules) at their twins."""
+    global _twin_build
+    todo = [m for m in _registered if m not in _twins]
+    _twin_build = True
+    try:
+        for name in todo:
+            real = sys.modules[name]
+            spec = importlib.util.spec_from_file_location(name, real.__file__)
+            assert spec is not None and spec.loader is not None
+            twin = importlib.util.module_from_spec(spec)  # not put in sys.modules
+            spec.loader.exec_module(twin)
+            _twins[name] = twin
+    finally:
+        _twin_build = False
+    for twin in _twins.values():
+        for key, value in list(vars(twin).items()):
+            if isinstance(value, _Dispatcher):
+                owner = _twins[value.py_func.__module__]
+                setattr(twin, key, getattr(owner, value.py_func.__name__))
+            elif isinstance(value, types.ModuleType) and value.__name__ in _twins:
+                setattr(twin, key, _twins[value.__name__])
+
+
+def interpreted(fn: F) -> F:
+    """The interpreted twin of kernel ``fn`` (``fn`` itself when the JIT is off): the same
+    source lines, run by the Python interpreter, calling only interpreted kernels."""
+    if not ENABLED:
+        return fn
+    if not isinstance(fn, _Dispatcher):
+        raise TypeError(f"{fn!r} is not a kernel")
+    py = fn.py_func
+    if py.__module__ not in _twins:
+        _build_twins()
+    return getattr(_twins[py.__module__], py.__name__)

@@ -1,0 +1,99 @@
+"""The core's values as contract messages, one function per message, shared by the nodes, the
+in-process bag writer and the replay check (ROS-free): whoever publishes or records a value
+encodes it here, so the graph and the engine carry bit-identical bytes.
+
+Vectors use the kernels' layouts: the observation of ``core.plant`` (``OBS_*``), the controller
+output of ``core.controller`` (``OUT_*``), the reference [4, 4] of ``core.references``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+
+from ..core import controller as ctl
+from ..core.plant import OBS_POS0, OBS_QUAT0, OBS_RATES0, OBS_VEL0, Observation
+from ..core.references import Reference, RefSample
+
+
+def status_values(out: Sequence[float]) -> tuple[float, ...]:
+    """The controller_status vector (``contract.STATUS_FIELDS`` order) of a controller output."""
+    o = out.tolist() if isinstance(out, np.ndarray) else list(out)
+    bits = int(o[ctl.OUT_STATUS])
+    return (
+        o[ctl.OUT_DET], o[ctl.OUT_DET_NORMALIZED], o[ctl.OUT_STATUS],
+        1.0 if bits & ctl.SINGULAR else 0.0, *o[ctl.OUT_ATT0 : ctl.OUT_ATT0 + 3], o[ctl.OUT_Z_REF],
+        *o[ctl.OUT_LATERAL0 : ctl.OUT_LATERAL0 + 2], *o[ctl.OUT_ACCEL_CMD0 : ctl.OUT_ACCEL_CMD0 + 2],
+    )  # fmt: skip
+
+
+def reference_axes(ref: Reference | RefSample, t: float | None = None) -> tuple:
+    """(x, y, z, yaw), each (value, 1st, 2nd, 3rd derivative), of a reference (sampled at t)."""
+    s = ref if isinstance(ref, RefSample) else ref.sample(t)  # type: ignore[arg-type]
+    return (s.x, s.y, s.z, s.yaw)
+
+
+def observation_from_odom(
+    data: bytes, rotor_speeds: Sequence[float], tilt: Sequence[float]
+) -> tuple[int, Observation]:
+    """(stamp, Observation) from an odom message plus the rotor speeds and tilt of the step."""
+    stamp, pos, quat, vb, rates = M.decode_odom(data)
+    return stamp, Observation(pos, quat, vb, rates, tuple(rotor_speeds), tuple(tilt))  # type: ignore[arg-type]
+
+
+def obs_vector_from_odom(data: bytes, out: np.ndarray) -> int:
+    """Decode an odom message into an observation vector ``out``; returns its stamp."""
+    stamp, pos, quat, vb, rates = M.decode_odom(data)
+    out[OBS_POS0 : OBS_POS0 + 3] = pos
+    out[OBS_QUAT0 : OBS_QUAT0 + 4] = quat
+    out[OBS_VEL0 : OBS_VEL0 + 3] = vb
+    out[OBS_RATES0 : OBS_RATES0 + 3] = rates
+    return stamp
+
+
+def odom(stamp: int, obs: Sequence[float]) -> bytes:
+    """The plant's odometry of an observation vector (pose in world, twist in base_link)."""
+    o = obs.tolist() if isinstance(obs, np.ndarray) else list(obs)
+    return M.odom(stamp, o[OBS_POS0 : OBS_POS0 + 3], o[OBS_QUAT0 : OBS_QUAT0 + 4],
+                  o[OBS_VEL0 : OBS_VEL0 + 3], o[OBS_RATES0 : OBS_RATES0 + 3])  # fmt: skip
+
+
+def rotor_cmd(stamp: int, out: Sequence[float]) -> bytes:
+    """The controller's command of a controller output."""
+    o = out.tolist() if isinstance(out, np.ndarray) else list(out)
+    return M.rotor_cmd(
+        stamp, o[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4], o[ctl.OUT_ACCEL0 : ctl.OUT_ACCEL0 + 4]
+    )
+
+
+def controller_status(stamp: int, out: Sequence[float]) -> bytes:
+    return M.controller_status(stamp, status_values(out))
+
+
+def rotor_state(stamp: int, rotor_speeds: Sequence[float], rotor_cmd: Sequence[float],
+                alpha: Sequence[float], alpha_dot: Sequence[float], dt: float) -> bytes:  # fmt: skip
+    """What the plant applies over the step: speeds at the stamp, the ramp rate to the command,
+    the tilt set point."""
+    accel = [(c - o) / dt for c, o in zip(rotor_cmd, rotor_speeds, strict=True)]
+    return M.rotor_state(stamp, rotor_speeds, accel, alpha, alpha_dot)
+
+
+def step_messages(stamp: int, obs: np.ndarray, rotor_speeds: np.ndarray, alpha: np.ndarray,
+                  alpha_dot: np.ndarray, ref: np.ndarray, out: np.ndarray,
+                  dt: float) -> list[tuple[str, bytes]]:  # fmt: skip
+    """Every contract message of one step, as the graph publishes them (topic, CDR bytes)."""
+    speeds, a, ad = rotor_speeds.tolist(), alpha.tolist(), alpha_dot.tolist()
+    cmd = out[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4].tolist()
+    return [
+        (C.CLOCK, M.clock(stamp)),
+        (C.ODOM, odom(stamp, obs)),
+        (C.TILT_SETPOINT, M.tilt_setpoint(stamp, a, ad)),
+        (C.REFERENCE, M.reference(stamp, ref.tolist())),
+        (C.ROTOR_CMD, rotor_cmd(stamp, out)),
+        (C.CONTROLLER_STATUS, controller_status(stamp, out)),
+        (C.ROTOR_STATE, rotor_state(stamp, speeds, cmd, a, ad, dt)),
+    ]

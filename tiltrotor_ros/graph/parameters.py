@@ -1,0 +1,243 @@
+"""The nodes' ROS parameters, made from the declared configuration fields (``core.fields``).
+
+A node's parameters are some leaves of ``RunConfig`` (its part of the run: the plant's vehicle
+and integrator, the controller's gains, the gait, ...) plus the leaves of its own options class
+below. Names, defaults, types, descriptions and allowed values all come from the declarations;
+nodes declare exactly these (with a descriptor), and build their part of the run with
+``run_config_from``, i.e. the same ``RunConfig`` the in-process engine flies. ROS-free, so the
+orchestrator and the tests use it without rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ..config import RunConfig
+from ..core import fields
+from ..core.fields import Leaf, declared
+
+EXECUTORS = ("direct", "single", "events")  # TILTROTOR_EXECUTOR; see nodes/executor.py
+PIPELINED_LOOKAHEAD_STEPS = 50  # what ``tiltrotor fly`` uses (50 ms of simulated time ahead)
+PIPELINED_BATCH_S = 0.005  # ... and how often the time-only nodes and the recorder wake
+PIPELINED_NICENESS = 5
+MAX_LOOKAHEAD_STEPS = 10_000  # messages queued ahead at most (10 s at 1 kHz)
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """The plant node's own parameters."""
+
+    peers: str = declared("gait_scheduler,reference_generator,controller",
+                          "comma-separated nodes whose endpoints must be matched before step 0 "
+                          "(add 'recorder' to wait for it)")  # fmt: skip
+    watchdog_timeout_s: float = declared(10.0, "wall time to wait for a step's rotor_cmd / tilt_setpoint",
+                                         unit="s", gt=0.0)  # fmt: skip
+    startup_timeout_s: float = declared(
+        60.0, "wall time to wait for the peers to appear", unit="s", gt=0.0
+    )
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+
+@dataclass(frozen=True)
+class SpinOptions:
+    """How a node off the lockstep's critical path spins (changes nothing it publishes)."""
+
+    batch_period_s: float = declared(0.0, "sleep this long after each wake-up, so queued messages are "
+                                     "taken in batches (0: wake per message)", unit="s", ge=0.0, le=1.0)  # fmt: skip
+    niceness: int = declared(0, "add this to the process's nice value at start (off the lockstep's "
+                             "critical path: let the plant and the controller run first)", ge=0, le=19)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+
+@dataclass(frozen=True)
+class TimeOnlyOptions:
+    """The gait scheduler's and the reference generator's own parameters: they depend on time
+    only, so they may answer step k with the messages of steps up to k+W as well; the controller
+    and the plant then find them waiting."""
+
+    lookahead_steps: int = declared(0, "answer odom(k) with every stamp up to step k+W (0: only k)", ge=0,
+                                    le=MAX_LOOKAHEAD_STEPS)  # fmt: skip
+    steps: int = declared(
+        0, "number of steps of the flight: no lookahead past the last (0: unbounded)", ge=0
+    )
+    spin: SpinOptions = declared(default_factory=SpinOptions, doc="spinning")
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+
+@dataclass(frozen=True)
+class RecorderOptions:
+    """The recorder's own parameters."""
+
+    bag: str = declared(
+        "bags/flight", "bag directory to write (rosbag2 layout: metadata.yaml + .mcap)"
+    )
+    expected_steps: int = declared(0, "finish by itself once every handshake topic holds this many "
+                                   "messages (0: until SIGINT)", ge=0)  # fmt: skip
+    run_config: str = declared("", "JSON of the run configuration, stored in the bag's metadata")
+    chunk_size: int = declared(1 << 20, "MCAP chunk size", unit="bytes", gt=0, le=1 << 30)
+    spin: SpinOptions = declared(default_factory=lambda: SpinOptions(batch_period_s=PIPELINED_BATCH_S),
+                                 doc="spinning")  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+
+_RUN = {leaf.name: leaf for leaf in fields.leaves(RunConfig, exposed_only=True)}
+_VEHICLE = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "vehicle")
+_CONTROLLER = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "controller")
+
+# Each node: (the RunConfig leaves it takes, its options class).
+NODES: dict[str, tuple[tuple[str, ...], type | None]] = {
+    "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", *_VEHICLE), PlantOptions),
+    "gait_scheduler": (("step_ns", "gait", "gait_file", "period_s", "scale"), TimeOnlyOptions),
+    "reference_generator": (("step_ns", "reference"), TimeOnlyOptions),
+    "controller": ((*_CONTROLLER, "step_ns", "initial_rotor_speed", *_VEHICLE), None),
+    "recorder": ((), RecorderOptions),
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared ROS parameter of a node."""
+
+    name: str
+    default: Any
+    description: str
+    choices: tuple[str, ...]
+    kind: str  # core.fields.Kind.base: float, int, bool, str, tuple
+
+    @classmethod
+    def of(cls, leaf: Leaf) -> Param:
+        default = leaf.default if leaf.default is not None else leaf.spec.null
+        if isinstance(default, tuple):
+            default = list(default)
+        return cls(leaf.name, default, leaf.describe(), tuple(leaf.spec.choices), leaf.kind.base)
+
+
+def node_leaves(node: str) -> tuple[Leaf, ...]:
+    run, options = NODES[node]
+    own = fields.leaves(options, exposed_only=True) if options else ()
+    return (*own, *(_RUN[name] for name in run))
+
+
+NODE_PARAMS: dict[str, tuple[Param, ...]] = {
+    node: tuple(Param.of(leaf) for leaf in node_leaves(node)) for node in NODES
+}
+
+
+def values(node: str, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Defaults of a node's parameters, updated with ``overrides``."""
+    out = {p.name: p.default for p in NODE_PARAMS[node]}
+    for k, v in (overrides or {}).items():
+        if k not in out:
+            raise KeyError(f"{node} has no parameter {k!r}")
+        out[k] = v
+    return out
+
+
+def run_config_from(node: str, p: dict[str, Any]) -> RunConfig:
+    """The RunConfig a node's parameter values describe (its leaves; the rest default)."""
+    run, _ = NODES[node]
+    return fields.from_flat(RunConfig, {name: p[name] for name in run}, nulls=True)
+
+
+def options_from(node: str, p: dict[str, Any]) -> Any:
+    """The node's own options (``PlantOptions``, ``TimeOnlyOptions``, ``RecorderOptions``)."""
+    _, options = NODES[node]
+    names = {leaf.name for leaf in fields.leaves(options)}
+    return fields.from_flat(options, {k: v for k, v in p.items() if k in names})
+
+
+def from_run_config(
+    cfg: RunConfig, bag: str = "", peers: list[str] | None = None, lookahead: bool = False
+) -> dict[str, dict[str, Any]]:
+    """Every node's parameters for flying ``cfg`` through the graph (the engine's twin); with
+    ``lookahead`` the time-only nodes run ``PIPELINED_LOOKAHEAD_STEPS`` ahead and, with the
+    recorder, wake every ``PIPELINED_BATCH_S`` (results are the same either way)."""
+    run = fields.flat_values(cfg)
+    spin = SpinOptions(
+        PIPELINED_BATCH_S if lookahead else 0.0, PIPELINED_NICENESS if lookahead else 0
+    )
+    time_only = TimeOnlyOptions(PIPELINED_LOOKAHEAD_STEPS if lookahead else 0, cfg.steps, spin)
+    options = {
+        "sim_node": PlantOptions(**({"peers": ",".join(peers)} if peers is not None else {})),
+        "gait_scheduler": time_only,
+        "reference_generator": time_only,
+        "controller": None,
+        "recorder": RecorderOptions(
+            bag=bag, expected_steps=cfg.steps, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness)
+        ),
+    }
+    out = {}
+    for node, (names, _) in NODES.items():
+        own = fields.flat_values(options[node]) if options[node] is not None else {}
+        out[node] = values(node, {**own, **{n: run[n] for n in names}})
+    return out
+
+
+def _yaml_scalar(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return (
+            repr(float(v))
+            if v == v and abs(v) != float("inf")
+            else (".nan" if v != v else ("-.inf" if v < 0 else ".inf"))
+        )
+    s = str(v).replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{s}"'
+
+
+def _yaml_value(v: Any) -> str:
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_yaml_scalar(x) for x in v) + "]"
+    return _yaml_scalar(v)
+
+
+def params_yaml(
+    node_params: dict[str, dict[str, Any]], namespace: str, comments: bool = False
+) -> str:
+    """A ``--params-file`` YAML for the given nodes (keys are fully qualified node names); with
+    ``comments``, each parameter's description above it."""
+    ns = namespace.rstrip("/")
+    lines = []
+    for node, params in node_params.items():
+        described = {p.name: p.description for p in NODE_PARAMS.get(node, ())}
+        lines.append(f"{ns}/{node}:")
+        lines.append("  ros__parameters:")
+        # The data path takes time from the messages' stamps; the plant publishes /clock for
+        # tools. Off, no node keeps a /clock subscription of its own (one per node per step).
+        lines.append("    use_sim_time: false")
+        for k, v in params.items():
+            if comments and k in described:
+                lines.append(f"    # {described[k]}")
+            lines.append(f"    {k}: {_yaml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+EXAMPLE_HEADER = """\
+# Example parameters for every node of the graph (the defaults). Use with
+#   ros2 run tiltrotor_ros <node> --ros-args -r __ns:=/tiltrotor --params-file config/example_params.yaml
+# Generated from the declared fields (a test keeps it current):
+#   python -m tiltrotor_ros.graph.parameters > config/example_params.yaml
+"""
+
+
+def example_yaml() -> str:
+    """The shipped ``config/example_params.yaml``: every node's defaults, described."""
+    return EXAMPLE_HEADER + params_yaml(
+        from_run_config(RunConfig(), bag="bags/flight"), "/tiltrotor", comments=True
+    )
+
+
+if __name__ == "__main__":
+    print(example_yaml(), end="")
