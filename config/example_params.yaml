@@ -33,6 +33,12 @@
     inertia: [0.00224, 0.00299, 0.0048]
     # add -I^-1 (w x I w) to eq. (4) (the paper omits it) (paper)
     gyroscopic: false
+    # first-order rotor lag (0: ideal rotors, paper) [s]
+    rotor_time_constant_s: 0.0
+    # first-order tilt servo lag (0: ideal servos, paper) [s]
+    tilt_time_constant_s: 0.0
+    # tilt servo rate limit with a servo lag (0: none) [rad/s]
+    tilt_rate_limit_rad_s: 0.0
 /tiltrotor/gait_scheduler:
   ros__parameters:
     use_sim_time: false
@@ -123,8 +129,8 @@
     use_sim_time: false
     # bag directory to write (rosbag2 layout: metadata.yaml + .mcap)
     bag: "bags/flight"
-    # finish by itself once every handshake topic holds this many messages (0: until SIGINT)
-    expected_steps: 40000
+    # finalize the bag and exit once the plant has been gone (no publisher on odom) and nothing arrived for this long [s]
+    plant_gone_s: 2.0
     # JSON of the run configuration, stored in the bag's metadata
     run_config: ""
     # MCAP chunk size [bytes]

@@ -6,7 +6,7 @@ malformed ones, integrates with the core's ``plant.step`` kernel (compiled: the 
 engine runs), publishes step k+1's ``odom`` and ``/clock`` and then step k's ``rotor_state`` (the
 record of what was applied). A watchdog ends the flight with an error naming the silent topic
 when a step's message does not arrive within ``watchdog_timeout_s`` wall seconds. Progress lines
-``progress <t> <T>`` go to stdout once per simulated second for the orchestrator.
+``progress`` reports go to its supervisor once per simulated second (``graph.status``).
 """
 
 from __future__ import annotations
@@ -22,10 +22,19 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
 from tiltrotor_ros.core.integrators import integrator_code
-from tiltrotor_ros.core.plant import OBS_SIZE, PlantInputError, check_vector, observe_into, step
-from tiltrotor_ros.core.state import ROTORS0, STATE_SIZE, initial_state
+from tiltrotor_ros.core.plant import (
+    APPLIED_SIZE,
+    OBS_SIZE,
+    PlantInputError,
+    applied_into,
+    check_vector,
+    observe_into,
+    step,
+)
+from tiltrotor_ros.core.state import STATE_SIZE, initial_state
 from tiltrotor_ros.core.timebase import stamp_of_step, time_of
 from tiltrotor_ros.graph import messages as G
+from tiltrotor_ros.graph import status
 from tiltrotor_ros.graph.parameters import options_from, run_config_from
 from tiltrotor_ros.nodes.common import (
     EXIT_BAD_INPUT,
@@ -49,21 +58,14 @@ class SimNode(Node):
         self.cfg = run_config_from("sim_node", p)
         self.options = options_from("sim_node", p)
         self.vehicle = self.cfg.vehicle.kernel
+        self.actuators = self.cfg.actuators.kernel
         self.method = integrator_code(self.cfg.integrator)
         self.step_ns = self.cfg.dt_ns
         self.steps = self.cfg.steps
         # Compile (or load from the cache) before any endpoint exists: no peer waits on it.
-        x = initial_state()
-        step(
-            x,
-            np.zeros(4),
-            np.zeros(4),
-            np.zeros(4),
-            self.vehicle,
-            1e-3,
-            self.method,
-            np.empty(STATE_SIZE),
-        )
+        x, z = initial_state(), np.zeros(4)
+        step(x, z, z, z, self.vehicle, self.actuators, 1e-3, self.method, np.empty(STATE_SIZE))
+        applied_into(x, z, z, z, self.actuators, 1e-3, np.empty(APPLIED_SIZE))
         observe_into(x, np.empty(OBS_SIZE))
         self.pub_clock = contract_publisher(self, C.CLOCK)
         self.pub_odom = contract_publisher(self, C.ODOM)
@@ -129,11 +131,12 @@ class SimNode(Node):
         x = initial_state(rotor_speed=self.cfg.initial_rotor_speed)
         x1 = np.empty(STATE_SIZE)
         obs = np.empty(OBS_SIZE)
+        applied = np.empty(APPLIED_SIZE)
         dt = self.step_ns / 1e9
         total = self.steps * dt
         per_second = max(1, round(1.0 / dt))
         self.get_logger().info(f"flying {self.steps} steps ({total:g} s simulated)")
-        print("started", flush=True)
+        status.report("started", steps=self.steps, total=total)
         observe_into(x, obs)
         self.publish_observation(0, obs)
         for k in range(self.steps):
@@ -149,10 +152,9 @@ class SimNode(Node):
                 raise NodeFailure(
                     f"rejected command at t = {time_of(stamp):.3f} s: {exc}", EXIT_BAD_INPUT
                 ) from None
-            speeds = x[ROTORS0 : ROTORS0 + 4].tolist()
-            step(
-                x, np.array(cmd), np.array(alpha), np.array(rate), self.vehicle, dt, self.method, x1
-            )
+            cmd, alpha, rate = np.array(cmd), np.array(alpha), np.array(rate)
+            applied_into(x, cmd, alpha, rate, self.actuators, dt, applied)
+            step(x, cmd, alpha, rate, self.vehicle, self.actuators, dt, self.method, x1)
             x, x1 = x1, x
             finite = all(math.isfinite(v) for v in x.tolist())
             # The next step's odom goes out first (the controller waits for it); this step's
@@ -160,11 +162,12 @@ class SimNode(Node):
             if finite and k + 1 < self.steps:
                 observe_into(x, obs)
                 self.publish_observation(k + 1, obs)
-            self.pub_state.publish(G.rotor_state(stamp, speeds, cmd, alpha, rate, dt))
+            self.pub_state.publish(G.rotor_state(stamp, applied))
             if not finite:
                 raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")
             if (k + 1) % per_second == 0 or k + 1 == self.steps:
-                print(f"progress {(k + 1) * dt:.3f} {total:.3f}", flush=True)
+                status.report("progress", t=round((k + 1) * dt, 9), total=total)
+        status.report("done", steps=self.steps)
         self.get_logger().info("flight complete")
         return EXIT_OK
 

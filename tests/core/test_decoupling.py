@@ -9,8 +9,8 @@ from tiltrotor_ros.core.controller import output_dynamics
 from tiltrotor_ros.core.decoupling import decoupling_det, decoupling_matrix, eq11
 from tiltrotor_ros.core.integrators import rk4
 from tiltrotor_ros.core.linalg4 import det, hadamard_normalized_det, solve_det
-from tiltrotor_ros.core.model import state_derivative
-from tiltrotor_ros.core.params import SPIN, VehicleParams
+from tiltrotor_ros.core.model import U_RAMP0, U_SIZE, U_TILT_RATE0, state_derivative
+from tiltrotor_ros.core.params import SPIN, ActuatorParams, VehicleParams
 from tiltrotor_ros.core.plant import observe
 from tiltrotor_ros.core.state import initial_state, quat_to_rot
 
@@ -85,9 +85,12 @@ def _wdot_and_zddot(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.array([d[10], d[11], d[12], d[5]])
 
 
-def _flow(x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+def _flow(x: np.ndarray, rates: np.ndarray, h: float) -> np.ndarray:
+    """The plant's exact flow (classic RK4, a tiny step) with ideal actuators at ``rates``."""
+    u = np.zeros(U_SIZE)
+    u[U_RAMP0 : U_RAMP0 + 4], u[U_TILT_RATE0 : U_TILT_RATE0 + 4] = rates[0:4], rates[4:8]
     out = np.empty_like(x)
-    rk4(x, u, P.kernel, h, out)
+    rk4(x, u, P.kernel, ActuatorParams().kernel, h, out)
     return out
 
 

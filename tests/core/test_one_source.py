@@ -21,7 +21,7 @@ from tiltrotor_ros.core import controller as ctl
 from tiltrotor_ros.core import decouplers, jit, model, plant, references
 from tiltrotor_ros.core.controller import ControllerConfig
 from tiltrotor_ros.core.gains import READINGS
-from tiltrotor_ros.core.params import SPIN, VehicleParams
+from tiltrotor_ros.core.params import SPIN, ActuatorParams, ModelError, VehicleParams
 from tiltrotor_ros.core.state import initial_state
 from tiltrotor_ros.engine import RunConfig, simulate
 from tiltrotor_ros.engine import loop as engine_loop
@@ -92,17 +92,22 @@ def state() -> st.SearchStrategy[np.ndarray]:
     return st.builds(build, vec(3, 1.5, special=False), vec(13, 500.0), vec(4, 1.5, special=False))
 
 
+ACTUATORS = st.sampled_from([ActuatorParams(), ActuatorParams(rotor_time_constant_s=0.02),
+                             ActuatorParams(tilt_time_constant_s=0.05, tilt_rate_limit_rad_s=2.0)])  # fmt: skip
+
+
 @SETTINGS
-@given(x=state(), u=vec(8, 1e4), p=VEHICLES)
-def test_derivative(x, u, p):
-    assert_same(model.derivative, x, u, p.kernel, np.empty(21))
+@given(x=state(), u=vec(16, 1e4), p=VEHICLES, a=ACTUATORS, t=st.floats(0.0, 1e-3))
+def test_derivative(x, u, p, a, t):
+    assert_same(model.derivative, x, u, p.kernel, a.kernel, t, np.empty(21))
 
 
 @SETTINGS
 @given(x=state(), cmd=vec(4, 800.0, special=False), alpha=vec(4, 1.5, special=False),
-       rate=vec(4, 20.0, special=False), p=VEHICLES, method=st.sampled_from([0, 1]))  # fmt: skip
-def test_plant_step(x, cmd, alpha, rate, p, method):
-    assert_same(plant.step, x, cmd, alpha, rate, p.kernel, 1e-3, method, np.empty(21))
+       rate=vec(4, 20.0, special=False), p=VEHICLES, a=ACTUATORS, method=st.sampled_from([0, 1]))  # fmt: skip
+def test_plant_step(x, cmd, alpha, rate, p, a, method):
+    assert_same(plant.step, x, cmd, alpha, rate, p.kernel, a.kernel, 1e-3, method, np.empty(21))
+    assert_same(plant.applied_into, x, cmd, alpha, rate, a.kernel, 1e-3, np.empty(plant.APPLIED_SIZE))
 
 
 # Tilt set points at and near the walk's (unscaled) most singular instant exercise the guard.
@@ -166,8 +171,11 @@ def test_reference_sample(t, ref):
         RunConfig(gait="transverse_gallop", scale=1, reference="line", duration_s=0.6),  # the guard
         RunConfig(gait="run", reference="hover", duration_s=0.6, integrator="rk4",
                   controller=ControllerConfig(reading="literal", attitude_ff="none")),
+        RunConfig(gait="trot", reference="circle", duration_s=0.6, model_error=ModelError(mass_error=0.2),
+                  actuators=ActuatorParams(rotor_time_constant_s=0.02, tilt_time_constant_s=0.03,
+                                           tilt_rate_limit_rad_s=3.0)),
     ],
-    ids=["walk-gyro", "singular", "run-rk4-literal"],
+    ids=["walk-gyro", "singular", "run-rk4-literal", "lag-and-model-error"],
 )  # fmt: skip
 def test_engine_backends_agree_bit_for_bit(cfg):
     a = simulate(cfg, backend="numba")

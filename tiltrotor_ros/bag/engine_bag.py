@@ -37,10 +37,9 @@ def write_history(
 ) -> None:
     """Every step's contract messages, from the run's histories, in the graph's order."""
     h = result.history
-    dt = result.config.dt_ns / 1e9
     topics = {t.name: C.resolve(t.name, namespace) for t in C.TOPICS}
     for i in range(result.steps):
         stamp = stamp_of_step(i, result.config.dt_ns)
-        for name, data in step_messages(stamp, h.obs[i], h.rotor_speeds[i], h.tilt[i],
-                                        h.tilt_rate[i], h.reference[i], h.control[i], dt):  # fmt: skip
+        for name, data in step_messages(stamp, h.obs[i], h.tilt[i], h.tilt_rate[i], h.reference[i],
+                                        h.control[i], h.applied[i]):  # fmt: skip
             writer.write(topics[name], stamp, data)

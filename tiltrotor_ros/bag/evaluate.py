@@ -8,7 +8,14 @@ from typing import Any
 import numpy as np
 
 from ..core.controller import SINGULAR
-from ..core.metrics import SUP_START_S, position_error, rms_error, sup_error
+from ..core.metrics import (
+    SUP_START_S,
+    DivergenceLimits,
+    divergence,
+    position_error,
+    rms_error,
+    sup_error,
+)
 from .reader import Flight
 
 
@@ -21,8 +28,9 @@ def _episodes(mask: np.ndarray) -> int:
     return int(np.count_nonzero(np.diff(np.concatenate([[0], m])) == 1))
 
 
-def evaluate(f: Flight, t_start: float = SUP_START_S) -> dict[str, Any]:
-    """Summary of a flight; ``sup_error_m`` is eq. (21) over t >= ``t_start``."""
+def evaluate(f: Flight, t_start: float = SUP_START_S, limits: DivergenceLimits | None = None) -> dict[str, Any]:
+    """Summary of a flight; ``sup_error_m`` is eq. (21) over t >= ``t_start``; ``status``
+    diverged when the flight left ``limits`` (``core.metrics.divergence``, as the engine)."""
     ok = ~np.isnan(f.reference[:, 0, 0])
     t, pos, ref = f.t[ok], f.position[ok], f.reference[ok]
     e = position_error(pos[:, 0], pos[:, 1], ref[:, 0, 0], ref[:, 1, 0])
@@ -36,11 +44,16 @@ def evaluate(f: Flight, t_start: float = SUP_START_S) -> dict[str, Any]:
     singular = (bits & SINGULAR) != 0
     speeds = np.abs(f.rotor_speed[~np.isnan(f.rotor_speed[:, 0])])
     dt = float(np.median(np.diff(f.t))) if len(f.t) > 1 else 0.0
+    diverged = divergence(t, pos, ref[:, 0:2, 0], f.orientation[ok], limits or DivergenceLimits())
     status = "ok"
     if singular.any():
         status = "singular"
     if f.truncated:
         status = "truncated"
+    if f.corrupt:
+        status = "corrupt"
+    if diverged is not None:
+        status = "diverged"
     out: dict[str, Any] = {
         "bag": str(f.path),
         "steps": f.steps,
@@ -58,7 +71,10 @@ def evaluate(f: Flight, t_start: float = SUP_START_S) -> dict[str, Any]:
         "singular_steps": int(singular.sum()),
         "singular_events": _episodes(singular),
         "truncated": f.truncated,
+        "corrupt": f.corrupt,
+        "skipped": [s.as_dict() for s in f.skipped],
         "message_counts": f.counts,
         "status": status,
+        "divergence": diverged.to_dict() if diverged else None,
     }
     return out

@@ -1,18 +1,35 @@
-"""Recover a bag cut short (recorder killed): rewrite every complete message into a finalized
-MCAP (with summary and footer) and a fresh ``metadata.yaml``, so that any reader, rosbags
-included, opens it. The cut original is kept beside it as ``*.mcap.truncated``."""
+"""Rewrite what is readable in a bag into a clean one: every message ``scan_bag`` reads (cut short
+or damaged parts left out) goes, in log-time order, into a finalized MCAP (summary, footer, the
+contract's schemas) and a fresh ``metadata.yaml`` written by ``BagWriter``, so that any reader,
+rosbags and the mcap library included, opens it without complaint.
+
+``recover(path)`` does this in place for a bag cut short by a dead recorder (the cut original is
+kept beside it as ``*.mcap.truncated``); ``recover_to(src, out)`` writes a new bag directory.
+"""
 
 from __future__ import annotations
 
 import os
+import shutil
+from dataclasses import dataclass, field
 from pathlib import Path
-
-from mcap.records import Channel, Message, Metadata
 
 from msgs_schema import contract as C
 
-from .reader import MAGIC, BagError, mcap_file, scan_records
+from .reader import MAGIC, BagContents, BagError, Skip, mcap_file, scan_bag
 from .writer import BagWriter
+
+
+@dataclass
+class Recovery:
+    """What a recovery wrote and what it left out."""
+
+    path: Path  # the bag directory written
+    counts: dict[str, int]  # messages written per topic
+    skipped: list[Skip]  # parts of the source that could not be read
+    dropped: dict[str, int] = field(default_factory=dict)  # readable, not written: topic -> n
+    truncated: bool = False  # the source was cut short
+    source_status: str = "ok"  # ok | truncated | corrupt
 
 
 def needs_recovery(path: str | Path) -> bool:
@@ -27,42 +44,66 @@ def needs_recovery(path: str | Path) -> bool:
         return fh.read() != MAGIC
 
 
+def _namespace(bag: BagContents) -> str:
+    """The namespace of the bag's contract topics, read off its odom channel."""
+    suffix = "/" + C.ODOM
+    odom = [ch.topic for ch in bag.channels.values() if ch.topic.endswith(suffix)]
+    if not odom:
+        raise BagError(f"{bag.path}: nothing to recover (no odom channel)")
+    return odom[0][: -len(suffix)] or "/"
+
+
+def _write(bag: BagContents, out: Path, overwrite: bool, note: str) -> Recovery:
+    """Write every readable message of ``bag`` on a contract topic into a new bag at ``out``."""
+    namespace = _namespace(bag)
+    meta = {**bag.metadata.get("tiltrotor", {}), "recovered_from": note}
+    writer = BagWriter.create(out, namespace=namespace, overwrite=overwrite, run_metadata=meta)
+    types = {C.resolve(t.name, namespace): t.type for t in C.TOPICS}
+    dropped: dict[str, int] = {}
+    try:
+        for cid, stamp, data in sorted(bag.messages, key=lambda m: m[1]):
+            topic = bag.channels[cid].topic
+            if types.get(topic) == bag.type_of(cid):
+                writer.write(topic, stamp, data)
+            else:  # not a contract topic of this namespace, or not the contract's type
+                dropped[topic] = dropped.get(topic, 0) + 1
+    finally:
+        writer.close()
+    return Recovery(path=out, counts=writer.counts(), skipped=list(bag.skipped), dropped=dropped,
+                    truncated=bag.truncated, source_status=bag.status)  # fmt: skip
+
+
+def recover_to(src: str | Path, out: str | Path, overwrite: bool = False) -> Recovery:
+    """Write a clean bag directory ``out`` holding everything readable in bag ``src``.
+
+    Raises ``BagError`` when ``src`` is not a readable bag or holds nothing to recover, or when
+    ``out`` is ``src`` itself; ``BagExistsError`` when ``out`` exists, is not empty and
+    ``overwrite`` is False."""
+    file = mcap_file(src)
+    dst = Path(out)
+    if dst.resolve() in (file.resolve(), file.parent.resolve()):
+        raise BagError(f"{dst}: the recovered bag must go to another directory than {src}")
+    bag = scan_bag(file)
+    if not bag.messages:
+        raise BagError(f"{file}: nothing to recover ({bag.status}; no readable messages)")
+    return _write(bag, dst, overwrite, file.name)
+
+
 def recover(path: str | Path) -> dict[str, int]:
     """Rewrite a truncated bag in place; returns the message count per topic kept."""
     src = mcap_file(path)
     bag_dir = src.parent
-    gen, _ = scan_records(src)
-    channels: dict[int, str] = {}
-    messages: list[tuple[str, int, bytes]] = []
-    run_meta: dict[str, str] = {}
-    for rec in gen:
-        if isinstance(rec, Channel):
-            channels[rec.id] = rec.topic
-        elif isinstance(rec, Message) and rec.channel_id in channels:
-            messages.append((channels[rec.channel_id], rec.log_time, bytes(rec.data)))
-        elif isinstance(rec, Metadata) and rec.name == "tiltrotor":
-            run_meta = dict(rec.metadata)
-    odom = [t for t in channels.values() if t.endswith("/" + C.ODOM)]
-    if not odom:
-        raise BagError(f"{src}: nothing to recover (no odom channel)")
-    namespace = odom[0][: -len("/" + C.ODOM)] or "/"
+    bag = scan_bag(src)
+    _namespace(bag)  # fail before touching anything
     kept = src.with_name(src.name + ".truncated")
     os.replace(src, kept)
     (bag_dir / "metadata.yaml").unlink(missing_ok=True)
     tmp_dir = bag_dir.with_name(bag_dir.name + ".recovering")
-    writer = BagWriter.create(tmp_dir, namespace=namespace, overwrite=True,
-                              run_metadata={**run_meta, "recovered_from": kept.name})  # fmt: skip
-    known = set(writer.topics())
-    for topic, stamp, data in messages:
-        if topic in known:
-            writer.write(topic, stamp, data)
-    writer.close()
-    counts = writer.counts()
+    result = _write(bag, tmp_dir, True, kept.name)
+    written = tmp_dir / f"{tmp_dir.name}_0.mcap"
     # Move the finalized files into the bag directory under the original name.
-    os.replace(writer.mcap_path, src)
-    text = (tmp_dir / "metadata.yaml").read_text().replace(writer.mcap_path.name, src.name)
+    os.replace(written, src)
+    text = (tmp_dir / "metadata.yaml").read_text().replace(written.name, src.name)
     (bag_dir / "metadata.yaml").write_text(text)
-    for p in tmp_dir.iterdir():
-        p.unlink()
-    tmp_dir.rmdir()
-    return counts
+    shutil.rmtree(tmp_dir)
+    return result.counts

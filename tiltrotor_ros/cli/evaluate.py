@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..bag.evaluate import evaluate
-from ..bag.reader import BagError, read_flight
+from ..bag.reader import BagError, read_flight, skipped_messages
 from .common import CliError, finite_float, print_json
 
 
@@ -24,6 +25,8 @@ def run(args: argparse.Namespace) -> int:
         flight = read_flight(args.bag)
     except BagError as exc:
         raise CliError(str(exc)) from None
+    for w in flight.warnings:
+        print(f"tiltrotor: warning: {w}", file=sys.stderr)
     s = evaluate(flight, args.t_start)
     if args.plot:
         from ..bag.plots import plot_flight
@@ -41,6 +44,12 @@ def run(args: argparse.Namespace) -> int:
             f"min |det| (normalized) {'n/a' if det is None else f'{det:.3g}'}; "
             f"singular events {s['singular_events']}; status {s['status']}"
         )
+        if flight.corrupt:
+            lost, more = skipped_messages(flight.skipped)
+            print(
+                f"note: {s['bag']} is corrupt: {len(flight.skipped)} damaged part(s) skipped "
+                f"({lost}{'+' if more else ''} messages); `tiltrotor bag recover` writes a clean copy"
+            )
         if flight.truncated:
             print(
                 f"note: {s['bag']} is truncated (recording was cut short); read up to its last complete record"

@@ -60,6 +60,9 @@ class _Progress:
         self.tty = sys.stderr.isatty()
         self.last = -1.0
 
+    def notice(self, line: str) -> None:
+        print(f"[fly] {line}", file=sys.stderr, flush=True)
+
     def __call__(self, t: float, total: float) -> None:
         if self.tty:
             width = 30
@@ -93,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = fly(cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite,
                      watchdog_s=args.watchdog, lookahead=not args.no_pipeline,
-                     executor=args.executor)  # fmt: skip
+                     executor=args.executor, notify=progress.notice)  # fmt: skip
     except FlightError as exc:
         raise CliError(str(exc)) from None
     finally:

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .. import __version__
-from . import evaluate, fly, gait, grid, replay, sim
+from . import bag, evaluate, fly, gait, grid, replay, sim
 from .common import EXIT_USAGE, CliError
 
 
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_parser(sub)
     replay.add_parser(sub)
     grid.add_parser(sub)
+    bag.add_parser(sub)
     return ap
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..engine import simulate
 from ..engine.run import BACKENDS
@@ -57,4 +58,7 @@ def run(args: argparse.Namespace) -> int:
             f"sup e(t >= {s['sup_start_s']:g} s) = {sup_txt}; status {s['status']}; "
             f"{s['steps']} steps in {s['wall_time_s']:.2f} s wall ({s['steps_per_s']:.0f} steps/s)"
         )
+    if result.divergence is not None:
+        d = result.divergence
+        print(f"tiltrotor sim: diverged at t = {d.t_s:.3f} s: {d.reason}", file=sys.stderr)
     return 0 if result.status != "diverged" else 1

@@ -16,8 +16,8 @@ from ..core import fields
 from ..core.controller import ControllerConfig
 from ..core.fields import declared
 from ..core.integrators import INTEGRATORS
-from ..core.metrics import SUP_START_S
-from ..core.params import INITIAL_ROTOR_SPEED, VehicleParams
+from ..core.metrics import SUP_START_S, DivergenceLimits
+from ..core.params import INITIAL_ROTOR_SPEED, ActuatorParams, ModelError, VehicleParams
 from ..core.references import REFERENCES, Reference, make_reference
 from ..core.timebase import DEFAULT_DT_NS, steps_for
 from ..gaits import GAIT_NAMES, Gait, GaitTable, load_gait, load_gait_file
@@ -45,6 +45,8 @@ class RunConfig:
     vehicle: VehicleParams = declared(
         default_factory=VehicleParams, doc="plant (and the controller's model of it)"
     )
+    actuators: ActuatorParams = declared(default_factory=ActuatorParams, doc="the plant's rotors and tilt servos")
+    model_error: ModelError = declared(default_factory=ModelError, doc="what the controller's model gets wrong")
     integrator: str = declared("bs3", "fixed-step integrator: bs3 (the paper's ode3) or rk4",
                                choices=INTEGRATORS, source="paper")  # fmt: skip
     dt_ns: int = declared(DEFAULT_DT_NS, "simulation and control step", unit="ns", name="step_ns",
@@ -53,6 +55,7 @@ class RunConfig:
                                           ge=0.0, source="paper")  # fmt: skip
     sup_start_s: float = declared(SUP_START_S, "start of the metric's supremum, eq. (21)", unit="s",
                                   ge=0.0, flag="sup-start", source="paper")  # fmt: skip
+    limits: DivergenceLimits = declared(default_factory=DivergenceLimits, doc="when a run has diverged")
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -67,6 +70,11 @@ class RunConfig:
         dt = self.dt_ns / 1e9
         if self.controller.dt != dt:
             object.__setattr__(self, "controller", dataclasses.replace(self.controller, dt=dt))
+
+    @property
+    def controller_vehicle(self) -> VehicleParams:
+        """The controller's model of the vehicle: ``vehicle`` with ``model_error`` applied."""
+        return self.model_error.apply(self.vehicle)
 
     @property
     def steps(self) -> int:

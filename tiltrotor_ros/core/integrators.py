@@ -17,36 +17,37 @@ BS3, RK4 = 0, 1  # kernel codes, the index in INTEGRATORS
 
 
 @kernel
-def bs3(x, u, p, h, out):
-    """One Bogacki-Shampine (ode3) step of length ``h`` from ``x`` into ``out``."""
+def bs3(x, u, p, a, h, out):
+    """One Bogacki-Shampine (ode3) step of length ``h`` from ``x`` into ``out`` (``u``, ``p``,
+    ``a``: see ``model.derivative``; stages at 0, h/2, 3h/4)."""
     n = x.shape[0]
     k1, k2, k3, xs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    derivative(x, u, p, k1)
+    derivative(x, u, p, a, 0.0, k1)
     for i in range(n):
         xs[i] = x[i] + (0.5 * h) * k1[i]
-    derivative(xs, u, p, k2)
+    derivative(xs, u, p, a, 0.5 * h, k2)
     for i in range(n):
         xs[i] = x[i] + (0.75 * h) * k2[i]
-    derivative(xs, u, p, k3)
+    derivative(xs, u, p, a, 0.75 * h, k3)
     for i in range(n):
         out[i] = x[i] + h * ((2.0 / 9.0) * k1[i] + (1.0 / 3.0) * k2[i] + (4.0 / 9.0) * k3[i])
 
 
 @kernel
-def rk4(x, u, p, h, out):
+def rk4(x, u, p, a, h, out):
     """One classic fourth-order Runge-Kutta step of length ``h`` from ``x`` into ``out``."""
     n = x.shape[0]
     k1, k2, k3, k4, xs = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    derivative(x, u, p, k1)
+    derivative(x, u, p, a, 0.0, k1)
     for i in range(n):
         xs[i] = x[i] + (0.5 * h) * k1[i]
-    derivative(xs, u, p, k2)
+    derivative(xs, u, p, a, 0.5 * h, k2)
     for i in range(n):
         xs[i] = x[i] + (0.5 * h) * k2[i]
-    derivative(xs, u, p, k3)
+    derivative(xs, u, p, a, 0.5 * h, k3)
     for i in range(n):
         xs[i] = x[i] + h * k3[i]
-    derivative(xs, u, p, k4)
+    derivative(xs, u, p, a, h, k4)
     for i in range(n):
         out[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 

@@ -17,10 +17,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from .jit import kernel
-from .params import VehicleParams
+from .params import ActuatorParams, VehicleParams
 from .state import QUAT0, RATES0, ROTORS0, STATE_SIZE, TILT0, quat_to_rot, rotate
 
 NAN = math.nan
+# The input of one step (``derivative``'s ``u``): the rotors' ramp rates to their commands, the
+# tilt set point's rate, the commands, and the tilt set point at the step's start.
+U_RAMP0, U_TILT_RATE0, U_CMD0, U_TILT0 = 0, 4, 8, 12
+U_SIZE = 16
 
 
 @kernel
@@ -94,11 +98,32 @@ def wrench(s, c, w, p):
 
 
 @kernel
-def derivative(x, u, p, dx):
-    """dx/dt of the tilt-rotor into ``dx`` (state layout in ``state``).
+def actuator_rates(x, u, a, t, j):
+    """(d omega_j / dt, d alpha_j / dt) at ``t`` seconds into the step: ideal actuators follow the
+    step's ramp and the set point's rate; lagging ones (``params.ActuatorParams``) their own
+    first-order dynamics."""
+    if a.rotor_time_constant_s > 0.0:
+        wdot = (u[U_CMD0 + j] - x[ROTORS0 + j]) / a.rotor_time_constant_s
+    else:
+        wdot = u[U_RAMP0 + j]
+    if a.tilt_time_constant_s > 0.0:
+        target = u[U_TILT0 + j] + u[U_TILT_RATE0 + j] * t
+        adot = (target - x[TILT0 + j]) / a.tilt_time_constant_s
+        lim = a.tilt_rate_limit_rad_s
+        if lim > 0.0:
+            adot = min(max(adot, -lim), lim)
+    else:
+        adot = u[U_TILT_RATE0 + j]
+    return wdot, adot
 
-    ``u`` = [d omega_1..4 / dt (rad/s^2), d alpha_1..4 / dt (rad/s)]: rotor speeds and tilts are
-    states driven by their rates (the controller's dynamic extension U = omega-dot).
+
+@kernel
+def derivative(x, u, p, a, t, dx):
+    """dx/dt of the tilt-rotor into ``dx`` (state layout in ``state``), ``t`` seconds into a
+    step with input ``u`` (layout ``U_*``) and actuators ``a`` (``params.Actuators``).
+
+    Rotor speeds and tilts are states driven by their rates (the controller's dynamic extension
+    U = omega-dot), see ``actuator_rates``.
     Eq. (1): P'' = -g e3 + R F(alpha) w / m. Eq. (4): omega_B' = I_B^-1 tau(alpha) w (plus the
     gyroscopic term only if ``p.gyroscopic``). Eq. (6): R' = R hat(omega_B), here as the
     quaternion kinematics q' = q (x) (0, omega_B) / 2."""
@@ -107,14 +132,14 @@ def derivative(x, u, p, dx):
     fb, tb = wrench(s, c, w, p)
     qw, qx, qy, qz = x[QUAT0], x[QUAT0 + 1], x[QUAT0 + 2], x[QUAT0 + 3]
     wx, wy, wz = x[RATES0], x[RATES0 + 1], x[RATES0 + 2]
-    a = rotate(quat_to_rot(qw, qx, qy, qz), fb[0], fb[1], fb[2])
+    acc = rotate(quat_to_rot(qw, qx, qy, qz), fb[0], fb[1], fb[2])
     m = p.mass_kg
     dx[0] = x[3]
     dx[1] = x[4]
     dx[2] = x[5]
-    dx[3] = a[0] / m
-    dx[4] = a[1] / m
-    dx[5] = a[2] / m - p.gravity
+    dx[3] = acc[0] / m
+    dx[4] = acc[1] / m
+    dx[5] = acc[2] / m - p.gravity
     ix, iy, iz = p.inertia
     tx, ty, tz = tb
     if p.gyroscopic:
@@ -129,8 +154,8 @@ def derivative(x, u, p, dx):
     dx[10] = tx / ix
     dx[11] = ty / iy
     dx[12] = tz / iz
-    for j in range(8):
-        dx[ROTORS0 + j] = u[j]
+    for j in range(4):
+        dx[ROTORS0 + j], dx[TILT0 + j] = actuator_rates(x, u, a, t, j)
 
 
 # -- typed adapters ------------------------------------------------------------------------
@@ -144,8 +169,15 @@ def body_wrench(
     return wrench(s, c, signed_square(*(float(o) for o in omega)), p.kernel)
 
 
-def state_derivative(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """dx/dt (a new array) for state ``x`` and input ``u`` (see ``derivative``)."""
+def state_derivative(
+    x: np.ndarray, rates: np.ndarray, p: VehicleParams, actuators: ActuatorParams | None = None
+) -> np.ndarray:
+    """dx/dt (a new array) for state ``x`` with ideal actuators driven at ``rates`` = [omega-dot
+    (4), alpha-dot (4)] (see ``derivative``)."""
+    u = np.zeros(U_SIZE)
+    u[U_RAMP0 : U_RAMP0 + 4] = rates[0:4]
+    u[U_TILT_RATE0 : U_TILT_RATE0 + 4] = rates[4:8]
     dx = np.empty(STATE_SIZE)
-    derivative(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.kernel, dx)
+    a = (actuators or ActuatorParams()).kernel
+    derivative(np.asarray(x, dtype=float), u, p.kernel, a, 0.0, dx)
     return dx

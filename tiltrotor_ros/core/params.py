@@ -6,6 +6,7 @@ Units: SI throughout (kg, m, s, rad, N).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -64,6 +65,58 @@ class VehicleParams:
 
 # What the kernels take: a named tuple with the same field names (``p.mass_kg``, ``p.inertia[0]``).
 Vehicle = fields.kernel_tuple(VehicleParams, "Vehicle", __name__)
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """The plant's rotors and tilt servos **[project]**. Both are ideal by default, as in the
+    paper's model: each rotor ramps to its command within the step and each tilt follows the
+    gait's set point exactly. The controller never knows these (it assumes ideal actuators), so
+    they are actuator lag the controller does not model.
+
+    rotor_time_constant_s > 0: first-order motors, d omega / dt = (omega_cmd - omega) / tau.
+    tilt_time_constant_s > 0: first-order servos tracking the set point, d alpha / dt =
+    (alpha_sp(t) - alpha) / tau, limited to +-tilt_rate_limit_rad_s when that is > 0."""
+
+    rotor_time_constant_s: float = declared(0.0, "first-order rotor lag (0: ideal rotors, paper)",
+                                            unit="s", ge=0.0, le=10.0)  # fmt: skip
+    tilt_time_constant_s: float = declared(0.0, "first-order tilt servo lag (0: ideal servos, paper)",
+                                           unit="s", ge=0.0, le=10.0)  # fmt: skip
+    tilt_rate_limit_rad_s: float = declared(0.0, "tilt servo rate limit with a servo lag (0: none)",
+                                            unit="rad/s", ge=0.0)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+    @cached_property
+    def kernel(self) -> Actuators:  # type: ignore[valid-type]
+        return fields.to_kernel(self, Actuators)
+
+
+Actuators = fields.kernel_tuple(ActuatorParams, "Actuators", __name__)
+
+
+@dataclass(frozen=True)
+class ModelError:
+    """What the controller gets wrong about the plant **[project]**: relative errors of its
+    model's parameters (the controller uses value * (1 + error); the plant the true value)."""
+
+    mass_error: float = declared(0.0, "relative error of the controller's mass", gt=-1.0, le=10.0)
+    inertia_error: float = declared(0.0, "relative error of the controller's inertia", gt=-1.0, le=10.0)
+    kf_error: float = declared(0.0, "relative error of the controller's K_f", gt=-1.0, le=10.0)
+    km_error: float = declared(0.0, "relative error of the controller's K_m", gt=-1.0, le=10.0)
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+    def apply(self, v: VehicleParams) -> VehicleParams:
+        """The controller's model of vehicle ``v``."""
+        if not any((self.mass_error, self.inertia_error, self.kf_error, self.km_error)):
+            return v
+        return dataclasses.replace(
+            v, mass_kg=v.mass_kg * (1.0 + self.mass_error), kf=v.kf * (1.0 + self.kf_error),
+            km=v.km * (1.0 + self.km_error), inertia=tuple(i * (1.0 + self.inertia_error) for i in v.inertia),
+        )  # fmt: skip
 
 
 # The author's public parameter file has the unrounded inertia; selectable, not the default.

@@ -25,12 +25,16 @@ import numpy as np
 
 from .integrators import BS3, bs3, integrator_code, rk4
 from .jit import kernel
-from .params import VehicleParams
+from .model import U_CMD0, U_RAMP0, U_SIZE, U_TILT0, U_TILT_RATE0, actuator_rates
+from .params import ActuatorParams, VehicleParams
 from .state import QUAT0, RATES0, ROTORS0, STATE_SIZE, TILT0, VEL0, quat_to_rot, rotate_back
 
 # Observation layout.
 OBS_POS0, OBS_QUAT0, OBS_VEL0, OBS_RATES0 = 0, 3, 7, 10
 OBS_SIZE = 13
+# What the plant applies over a step (``applied_into``, the ``rotor_state`` message).
+APPLIED_SPEED0, APPLIED_ACCEL0, APPLIED_TILT0, APPLIED_TILT_RATE0 = 0, 4, 8, 12
+APPLIED_SIZE = 16
 
 
 class PlantInputError(ValueError):
@@ -38,25 +42,53 @@ class PlantInputError(ValueError):
 
 
 @kernel
-def step(x, cmd, alpha, alpha_dot, p, dt, method, out):
-    """Advance state ``x`` by ``dt`` into ``out`` (see the module docstring); ``method`` is an
-    integrator code (``integrators.BS3`` or ``RK4``)."""
-    x0 = x.copy()
-    u = np.empty(8)
+def step_start(x, cmd, alpha, alpha_dot, a, dt, x0, u):
+    """The state the step starts from into ``x0`` (ideal servos: the tilts at the set point) and
+    its input into ``u`` (``model.U_*``)."""
+    for i in range(STATE_SIZE):
+        x0[i] = x[i]
+    if not a.tilt_time_constant_s > 0.0:
+        for j in range(4):
+            x0[TILT0 + j] = alpha[j]
     for j in range(4):
-        x0[TILT0 + j] = alpha[j]
-    for j in range(4):
-        u[j] = (cmd[j] - x0[ROTORS0 + j]) / dt
-        u[4 + j] = alpha_dot[j]
+        u[U_RAMP0 + j] = (cmd[j] - x0[ROTORS0 + j]) / dt
+        u[U_TILT_RATE0 + j] = alpha_dot[j]
+        u[U_CMD0 + j] = cmd[j]
+        u[U_TILT0 + j] = alpha[j]
+
+
+@kernel
+def step(x, cmd, alpha, alpha_dot, p, a, dt, method, out):
+    """Advance state ``x`` by ``dt`` into ``out`` (see the module docstring) with actuators ``a``
+    (``params.Actuators``); ``method`` is an integrator code (``integrators.BS3`` or ``RK4``)."""
+    x0 = np.empty(STATE_SIZE)
+    u = np.empty(U_SIZE)
+    step_start(x, cmd, alpha, alpha_dot, a, dt, x0, u)
     if method == BS3:
-        bs3(x0, u, p, dt, out)
+        bs3(x0, u, p, a, dt, out)
     else:
-        rk4(x0, u, p, dt, out)
+        rk4(x0, u, p, a, dt, out)
     qw, qx, qy, qz = out[QUAT0], out[QUAT0 + 1], out[QUAT0 + 2], out[QUAT0 + 3]
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # scalar, fixed order: reproducible
     out[QUAT0], out[QUAT0 + 1], out[QUAT0 + 2], out[QUAT0 + 3] = qw / n, qx / n, qy / n, qz / n
+    if not a.rotor_time_constant_s > 0.0:
+        for j in range(4):
+            out[ROTORS0 + j] = cmd[j]  # an ideal rotor reaches its command exactly
+
+
+@kernel
+def applied_into(x, cmd, alpha, alpha_dot, a, dt, out):
+    """What the plant applies at the step's start (``rotor_state``), into ``out`` [16]: rotor
+    speeds, their rates, tilts, tilt rates (4 each)."""
+    x0 = np.empty(STATE_SIZE)
+    u = np.empty(U_SIZE)
+    step_start(x, cmd, alpha, alpha_dot, a, dt, x0, u)
     for j in range(4):
-        out[ROTORS0 + j] = cmd[j]
+        wdot, adot = actuator_rates(x0, u, a, 0.0, j)
+        out[APPLIED_SPEED0 + j] = x0[ROTORS0 + j]
+        out[APPLIED_ACCEL0 + j] = wdot
+        out[APPLIED_TILT0 + j] = x0[TILT0 + j]
+        out[APPLIED_TILT_RATE0 + j] = adot
 
 
 @kernel
@@ -133,12 +165,14 @@ def plant_step(
     p: VehicleParams,
     dt: float = 1e-3,
     integrator: str = "bs3",
+    actuators: ActuatorParams | None = None,
 ) -> np.ndarray:
     """The state one step of ``dt`` after ``x`` (a new array; see the module docstring)."""
     cmd = np.array(check_vector("rotor_cmd", rotor_cmd))
     alpha = np.array(check_vector("tilt", tilt))
     alpha_dot = np.array(check_vector("tilt_rate", tilt_rate))
     out = np.empty(STATE_SIZE)
-    step(np.asarray(x, dtype=float), cmd, alpha, alpha_dot, p.kernel, float(dt),
+    a = (actuators or ActuatorParams()).kernel
+    step(np.asarray(x, dtype=float), cmd, alpha, alpha_dot, p.kernel, a, float(dt),
          integrator_code(integrator), out)  # fmt: skip
     return out

@@ -1,6 +1,8 @@
 """The in-process loop, one kernel: per step, the same core kernels in the same order as the
 node graph runs them (gait and reference at t_k, the plant's observation, the controller, the
-plant's step), with every value a message of the contract carries kept in history arrays."""
+plant's step), with every value a message of the contract carries kept in history arrays. As in
+the graph, the controller's rotor speeds are its own previous commands (the dynamic extension's
+state), and the plant's are its state (equal with ideal rotors)."""
 
 from __future__ import annotations
 
@@ -10,24 +12,26 @@ import numpy as np
 
 from ..core.controller import OUT_CMD0, control
 from ..core.jit import kernel
-from ..core.plant import observe_into, step
+from ..core.plant import applied_into, observe_into, step
 from ..core.references import sample_into as reference_into
-from ..core.state import POS0, ROTORS0, STATE_SIZE
+from ..core.state import STATE_SIZE
 from ..gaits.schedule import sample_into as gait_into
 
 
 @kernel
-def fly(x, n, dt_ns, plant_p, ctl_p, k, period, knots, coef, cubic, ref_kind, rp, method, limit,
-        t, obs, omega, alpha, alpha_dot, ref, ctl):  # fmt: skip
+def fly(x, n, dt_ns, plant_p, act, ctl_p, k, period, knots, coef, cubic, ref_kind, rp, method,
+        omega0, t, obs, omega, alpha, alpha_dot, ref, ctl, applied):  # fmt: skip
     """Fly up to ``n`` steps from state ``x`` (overwritten).
 
     ``plant_p``/``ctl_p``: the plant's vehicle and the controller's model of it (``Vehicle``);
-    ``k``: the controller (``Controller``); the gait's period, knots, coef, cubic
-    (``gaits.schedule``); the reference's kind and parameters (``core.references``); the
-    integrator code. Row i of the histories holds stamp t_i: time [s], observation [13], rotor
-    speeds [4], tilt set point and rate [4 + 4], reference [4, 4], controller output [19].
-    Returns (rows, diverged): diverged when the state leaves the box |X|, |Y|, |Z| < ``limit``
-    or stops being finite (the rows then end with the step that left)."""
+    ``act``: the plant's actuators (``Actuators``); ``k``: the controller (``Controller``); the
+    gait's period, knots, coef, cubic (``gaits.schedule``); the reference's kind and parameters
+    (``core.references``); the integrator code; ``omega0`` the controller's initial rotor
+    speeds. Row i of the histories holds stamp t_i: time [s], observation [13], the
+    controller's rotor speeds [4], tilt set point and rate [4 + 4], reference [4, 4], controller
+    output [19], what the plant applied [16] (``plant.applied_into``).
+    Returns the rows flown: all ``n``, or fewer when the state stops being finite (as the plant
+    node does; the rows then end with the step that produced it)."""
     dt = dt_ns / 1e9
     x1 = np.empty(STATE_SIZE)
     for i in range(n):
@@ -38,17 +42,14 @@ def fly(x, n, dt_ns, plant_p, ctl_p, k, period, knots, coef, cubic, ref_kind, rp
         reference_into(ref_kind, rp, tk, ref[i])
         observe_into(x, obs[i])
         for j in range(4):
-            omega[i, j] = x[ROTORS0 + j]
+            omega[i, j] = omega0[j] if i == 0 else ctl[i - 1, OUT_CMD0 + j]
         control(obs[i], omega[i], alpha[i], alpha_dot[i], ref[i], ctl_p, k, ctl[i])
-        step(x, ctl[i, OUT_CMD0 : OUT_CMD0 + 4], alpha[i], alpha_dot[i], plant_p, dt, method, x1)
+        cmd = ctl[i, OUT_CMD0 : OUT_CMD0 + 4]
+        applied_into(x, cmd, alpha[i], alpha_dot[i], act, dt, applied[i])
+        step(x, cmd, alpha[i], alpha_dot[i], plant_p, act, dt, method, x1)
         for j in range(STATE_SIZE):
             x[j] = x1[j]
-        ok = True
-        big = 0.0
         for j in range(STATE_SIZE):
-            ok = ok and math.isfinite(x[j])
-        for j in range(3):
-            big = max(big, abs(x[POS0 + j]))
-        if not (ok and big < limit):
-            return i + 1, True
-    return n, False
+            if not math.isfinite(x[j]):
+                return i + 1
+    return n

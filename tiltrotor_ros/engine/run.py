@@ -18,12 +18,20 @@ from ..core import controller as ctl
 from ..core import jit
 from ..core.controller import STATUS_NAMES
 from ..core.integrators import integrator_code
-from ..core.metrics import position_error, rms_error, sup_error
-from ..core.plant import OBS_POS0, OBS_QUAT0, OBS_RATES0, OBS_SIZE, OBS_VEL0
+from ..core.metrics import Divergence, divergence, position_error, rms_error, sup_error
+from ..core.params import SPIN
+from ..core.plant import (
+    APPLIED_SIZE,
+    APPLIED_SPEED0,
+    OBS_POS0,
+    OBS_QUAT0,
+    OBS_RATES0,
+    OBS_SIZE,
+    OBS_VEL0,
+)
 from ..core.state import initial_state
 from .loop import fly
 
-DIVERGENCE_LIMIT_M = 1e4  # a run whose position leaves this box (or goes non-finite) diverged
 BACKENDS = ("auto", "python", "numba")
 
 
@@ -33,16 +41,18 @@ class History:
 
     t: np.ndarray  # [N] s
     obs: np.ndarray  # [N, 13] the plant's observation (core.plant layout)
-    rotor_speeds: np.ndarray  # [N, 4] rad/s at the stamp
+    rotor_speeds: np.ndarray  # [N, 4] rad/s at the stamp, as the controller knows them
     tilt: np.ndarray  # [N, 4] rad, the gait's set point (applied at the start of the step)
     tilt_rate: np.ndarray  # [N, 4] rad/s
     reference: np.ndarray  # [N, 4, 4] rows x, y, z, yaw; value and three derivatives
     control: np.ndarray  # [N, 19] the controller's output (core.controller OUT_* layout)
+    applied: np.ndarray  # [N, 16] what the plant applied over the step (core.plant APPLIED_*)
 
     @classmethod
     def empty(cls, n: int) -> History:
         return cls(np.empty(n), np.empty((n, OBS_SIZE)), np.empty((n, 4)), np.empty((n, 4)),
-                   np.empty((n, 4)), np.empty((n, 4, 4)), np.empty((n, ctl.OUT_SIZE)))  # fmt: skip
+                   np.empty((n, 4)), np.empty((n, 4, 4)), np.empty((n, ctl.OUT_SIZE)),
+                   np.empty((n, APPLIED_SIZE)))  # fmt: skip
 
     def head(self, m: int) -> History:
         return History(*(getattr(self, f)[:m] for f in self.__dataclass_fields__))
@@ -60,6 +70,7 @@ class RunResult:
     wall_time_s: float
     compile_time_s: float = 0.0
     flags: dict[str, int] = field(default_factory=dict)
+    divergence: Divergence | None = None
 
     # Views of the histories (SI units; see History and the contract).
     @property
@@ -83,8 +94,8 @@ class RunResult:
         return self.history.obs[:, OBS_RATES0 : OBS_RATES0 + 3]
 
     @property
-    def rotor_speeds(self) -> np.ndarray:  # [N, 4] rad/s
-        return self.history.rotor_speeds
+    def rotor_speeds(self) -> np.ndarray:  # [N, 4] rad/s, the plant's
+        return self.history.applied[:, APPLIED_SPEED0 : APPLIED_SPEED0 + 4]
 
     @property
     def tilt(self) -> np.ndarray:  # [N, 4] rad
@@ -147,6 +158,7 @@ class RunResult:
             "compile_time_s": self.compile_time_s,
             "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
             "status": self.status,
+            "divergence": self.divergence.to_dict() if self.divergence else None,
             "flags": self.flags,
         }
 
@@ -171,12 +183,13 @@ def backend_loop(backend: str = "auto"):
 def loop_args(cfg: RunConfig, n: int, hist: History) -> tuple:
     gait = cfg.make_gait()
     ref = cfg.make_reference()
-    vehicle = cfg.vehicle.kernel
     x = initial_state(rotor_speed=cfg.initial_rotor_speed)
-    return (x, n, cfg.dt_ns, vehicle, vehicle, cfg.controller.kernel, gait.period_s, gait.knots,
-            gait.coef, gait.cubic, ref.kind, ref.params(), integrator_code(cfg.integrator),
-            DIVERGENCE_LIMIT_M, hist.t, hist.obs, hist.rotor_speeds, hist.tilt, hist.tilt_rate,
-            hist.reference, hist.control)  # fmt: skip
+    omega0 = np.array([s * cfg.initial_rotor_speed for s in SPIN])
+    return (x, n, cfg.dt_ns, cfg.vehicle.kernel, cfg.actuators.kernel, cfg.controller_vehicle.kernel,
+            cfg.controller.kernel, gait.period_s, gait.knots, gait.coef, gait.cubic, ref.kind,
+            ref.params(), integrator_code(cfg.integrator), omega0, hist.t, hist.obs,
+            hist.rotor_speeds, hist.tilt, hist.tilt_rate, hist.reference, hist.control,
+            hist.applied)  # fmt: skip
 
 
 _compiled: set[tuple] = set()
@@ -204,15 +217,29 @@ def simulate(cfg: RunConfig, backend: str = "auto") -> RunResult:
     hist = History.empty(cfg.steps)
     args = loop_args(cfg, cfg.steps, hist)
     start = time.perf_counter()
-    rows, diverged = loop(*args)
+    with np.errstate(all="ignore"):  # the interpreted twin on numpy scalars, as compiled code
+        rows = loop(*args)
     wall = time.perf_counter() - start
-    return _result(cfg, hist.head(rows), "diverged" if diverged else "ok", wall, compile_s)
+    return _result(cfg, hist.head(rows), wall, compile_s)
 
 
-def _result(cfg: RunConfig, hist: History, status: str, wall: float, compile_s: float) -> RunResult:
+def run_status(flags: dict[str, int], diverged: Divergence | None) -> str:
+    """What happened, worst first: diverged, nonfinite (the controller held its rotors), singular
+    (the guard engaged), ok."""
+    if diverged is not None:
+        return "diverged"
+    if flags.get("nonfinite"):
+        return "nonfinite"
+    return "singular" if flags.get("singular") else "ok"
+
+
+def _result(cfg: RunConfig, hist: History, wall: float, compile_s: float) -> RunResult:
     bits = hist.control[:, ctl.OUT_STATUS].astype(np.int64)
     flags = {name: int(np.count_nonzero(bits & bit)) for bit, name in STATUS_NAMES.items()}
-    if status == "ok" and (flags["singular"] or flags["nonfinite"]):
-        status = "singular" if flags["singular"] else "nonfinite"
-    return RunResult(config=cfg, history=hist, steps=len(hist.t), status=status, wall_time_s=wall,
-                     compile_time_s=compile_s, flags=flags)  # fmt: skip
+    r = RunResult(config=cfg, history=hist, steps=len(hist.t), status="", wall_time_s=wall,
+                  compile_time_s=compile_s, flags=flags)  # fmt: skip
+    r.divergence = divergence(r.t, r.position, r.ref_xy, r.orientation, cfg.limits)
+    if r.divergence is None and r.steps < cfg.steps:  # the loop stopped: the state went non-finite
+        r.divergence = Divergence(r.steps - 1, float(r.t[-1]), "the state is not finite after this step")
+    r.status = run_status(flags, r.divergence)
+    return r

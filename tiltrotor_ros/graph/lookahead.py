@@ -10,7 +10,7 @@ class Lookahead:
     yet up to W steps after the step's, never past the flight's last step, so the controller and
     the plant find these messages already waiting when their step begins. Each stamp is answered
     once, in order, with no gaps (a node that handles only some steps still answers them all);
-    a plant restarted from t = 0 therefore needs the time-only nodes restarted too."""
+    ``reset`` (when the plant goes away) prepares for a new flight from t = 0."""
 
     def __init__(self, p: dict[str, Any]) -> None:
         self.ahead = int(p["lookahead_steps"])
@@ -23,6 +23,10 @@ class Lookahead:
             raise ValueError(f"steps={p['steps']}: must be >= 0 (0: unbounded)")
         self.end = int(p["steps"]) * self.step  # first stamp not flown (0: unbounded)
         self.last: int | None = None
+
+    def reset(self) -> None:
+        """Forget what was answered: a new flight (the plant restarted) starts at t = 0."""
+        self.last = None
 
     def stamps(self, stamp: int) -> list[int]:
         if not self.ahead:

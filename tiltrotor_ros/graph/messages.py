@@ -16,7 +16,17 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 
 from ..core import controller as ctl
-from ..core.plant import OBS_POS0, OBS_QUAT0, OBS_RATES0, OBS_VEL0, Observation
+from ..core.plant import (
+    APPLIED_ACCEL0,
+    APPLIED_SPEED0,
+    APPLIED_TILT0,
+    APPLIED_TILT_RATE0,
+    OBS_POS0,
+    OBS_QUAT0,
+    OBS_RATES0,
+    OBS_VEL0,
+    Observation,
+)
 from ..core.references import Reference, RefSample
 
 
@@ -74,20 +84,19 @@ def controller_status(stamp: int, out: Sequence[float]) -> bytes:
     return M.controller_status(stamp, status_values(out))
 
 
-def rotor_state(stamp: int, rotor_speeds: Sequence[float], rotor_cmd: Sequence[float],
-                alpha: Sequence[float], alpha_dot: Sequence[float], dt: float) -> bytes:  # fmt: skip
-    """What the plant applies over the step: speeds at the stamp, the ramp rate to the command,
-    the tilt set point."""
-    accel = [(c - o) / dt for c, o in zip(rotor_cmd, rotor_speeds, strict=True)]
-    return M.rotor_state(stamp, rotor_speeds, accel, alpha, alpha_dot)
+def rotor_state(stamp: int, applied: Sequence[float]) -> bytes:
+    """What the plant applies over the step (``core.plant.applied_into``): rotor speeds and their
+    rates, tilts and their rates at the stamp."""
+    a = applied.tolist() if isinstance(applied, np.ndarray) else list(applied)
+    speed, accel = a[APPLIED_SPEED0 : APPLIED_SPEED0 + 4], a[APPLIED_ACCEL0 : APPLIED_ACCEL0 + 4]
+    tilt, rate = a[APPLIED_TILT0 : APPLIED_TILT0 + 4], a[APPLIED_TILT_RATE0 : APPLIED_TILT_RATE0 + 4]
+    return M.rotor_state(stamp, speed, accel, tilt, rate)
 
 
-def step_messages(stamp: int, obs: np.ndarray, rotor_speeds: np.ndarray, alpha: np.ndarray,
-                  alpha_dot: np.ndarray, ref: np.ndarray, out: np.ndarray,
-                  dt: float) -> list[tuple[str, bytes]]:  # fmt: skip
+def step_messages(stamp: int, obs: np.ndarray, alpha: np.ndarray, alpha_dot: np.ndarray, ref: np.ndarray,
+                  out: np.ndarray, applied: np.ndarray) -> list[tuple[str, bytes]]:  # fmt: skip
     """Every contract message of one step, as the graph publishes them (topic, CDR bytes)."""
-    speeds, a, ad = rotor_speeds.tolist(), alpha.tolist(), alpha_dot.tolist()
-    cmd = out[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4].tolist()
+    a, ad = alpha.tolist(), alpha_dot.tolist()
     return [
         (C.CLOCK, M.clock(stamp)),
         (C.ODOM, odom(stamp, obs)),
@@ -95,5 +104,5 @@ def step_messages(stamp: int, obs: np.ndarray, rotor_speeds: np.ndarray, alpha: 
         (C.REFERENCE, M.reference(stamp, ref.tolist())),
         (C.ROTOR_CMD, rotor_cmd(stamp, out)),
         (C.CONTROLLER_STATUS, controller_status(stamp, out)),
-        (C.ROTOR_STATE, rotor_state(stamp, speeds, cmd, a, ad, dt)),
+        (C.ROTOR_STATE, rotor_state(stamp, applied)),
     ]

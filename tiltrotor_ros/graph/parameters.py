@@ -10,6 +10,7 @@ orchestrator and the tests use it without rclpy.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -78,8 +79,9 @@ class RecorderOptions:
     bag: str = declared(
         "bags/flight", "bag directory to write (rosbag2 layout: metadata.yaml + .mcap)"
     )
-    expected_steps: int = declared(0, "finish by itself once every handshake topic holds this many "
-                                   "messages (0: until SIGINT)", ge=0)  # fmt: skip
+    plant_gone_s: float = declared(2.0, "finalize the bag and exit once the plant has been gone (no "
+                                   "publisher on odom) and nothing arrived for this long", unit="s",
+                                   gt=0.0, le=3600.0)  # fmt: skip
     run_config: str = declared("", "JSON of the run configuration, stored in the bag's metadata")
     chunk_size: int = declared(1 << 20, "MCAP chunk size", unit="bytes", gt=0, le=1 << 30)
     spin: SpinOptions = declared(default_factory=lambda: SpinOptions(batch_period_s=PIPELINED_BATCH_S),
@@ -91,13 +93,16 @@ class RecorderOptions:
 
 _RUN = {leaf.name: leaf for leaf in fields.leaves(RunConfig, exposed_only=True)}
 _VEHICLE = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "vehicle")
+_ACTUATORS = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "actuators")
 _CONTROLLER = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "controller")
 
 # Each node: (the RunConfig leaves it takes, its options class).
 NODES: dict[str, tuple[tuple[str, ...], type | None]] = {
-    "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", *_VEHICLE), PlantOptions),
+    "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", *_VEHICLE, *_ACTUATORS),
+                 PlantOptions),
     "gait_scheduler": (("step_ns", "gait", "gait_file", "period_s", "scale"), TimeOnlyOptions),
     "reference_generator": (("step_ns", "reference"), TimeOnlyOptions),
+    # The controller's vehicle is its model of the plant: RunConfig.controller_vehicle.
     "controller": ((*_CONTROLLER, "step_ns", "initial_rotor_speed", *_VEHICLE), None),
     "recorder": ((), RecorderOptions),
 }  # fmt: skip
@@ -162,6 +167,7 @@ def from_run_config(
     ``lookahead`` the time-only nodes run ``PIPELINED_LOOKAHEAD_STEPS`` ahead and, with the
     recorder, wake every ``PIPELINED_BATCH_S`` (results are the same either way)."""
     run = fields.flat_values(cfg)
+    model = fields.flat_values(dataclasses.replace(cfg, vehicle=cfg.controller_vehicle))
     spin = SpinOptions(
         PIPELINED_BATCH_S if lookahead else 0.0, PIPELINED_NICENESS if lookahead else 0
     )
@@ -171,14 +177,13 @@ def from_run_config(
         "gait_scheduler": time_only,
         "reference_generator": time_only,
         "controller": None,
-        "recorder": RecorderOptions(
-            bag=bag, expected_steps=cfg.steps, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness)
-        ),
+        "recorder": RecorderOptions(bag=bag, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness)),
     }
     out = {}
     for node, (names, _) in NODES.items():
         own = fields.flat_values(options[node]) if options[node] is not None else {}
-        out[node] = values(node, {**own, **{n: run[n] for n in names}})
+        source = model if node == "controller" else run
+        out[node] = values(node, {**own, **{n: source[n] for n in names}})
     return out
 
 

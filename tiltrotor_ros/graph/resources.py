@@ -1,4 +1,5 @@
-"""A node's resource report: one stderr line at exit, parsed back by the orchestrator (ROS-free).
+"""A node's resource report at exit (ROS-free): sent to its supervisor as a status report
+(``graph.status``) and written to its log as one line for people::
 
     [resources] cpu_s=3.214 peak_rss_mb=72.4
 
@@ -28,9 +29,15 @@ def peak_rss_kb() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 
 
-def report_line() -> str:
+def usage() -> dict[str, float]:
+    """{"cpu_s": user + system CPU seconds, "peak_rss_mb": the high-water mark} of this process."""
     ru = resource.getrusage(resource.RUSAGE_SELF)
-    return f"{TAG} cpu_s={ru.ru_utime + ru.ru_stime:.3f} peak_rss_mb={peak_rss_kb() / 1024:.1f}"
+    return {"cpu_s": round(ru.ru_utime + ru.ru_stime, 3), "peak_rss_mb": round(peak_rss_kb() / 1024, 1)}
+
+
+def report_line() -> str:
+    u = usage()
+    return f"{TAG} cpu_s={u['cpu_s']:.3f} peak_rss_mb={u['peak_rss_mb']:.1f}"
 
 
 def parse(text: str) -> dict[str, float] | None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 import time
@@ -15,9 +14,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from msgs_schema import contract as C
 from msgs_schema.contract import TOPIC_BY_NAME, Qos
 
-from ..graph import resources
+from ..graph import resources, status
 from ..graph.lookahead import Lookahead
 from ..graph.parameters import NODE_PARAMS
 
@@ -102,6 +102,7 @@ def run_node(
     args: list[str] | None = None,
 ) -> int:
     """The canonical rclpy main: init, build, spin, clean shutdown on SIGINT; exit codes."""
+    status.die_with_parent()
     ros_env_defaults()
     try:
         rclpy.init(args=args if args is not None else sys.argv)
@@ -137,6 +138,7 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
         # CPU time and peak memory, for the orchestrator's FlightResult.processes
+        status.report("resources", **resources.usage())
         print(resources.report_line(), file=sys.stderr, flush=True)
     return code
 
@@ -164,6 +166,38 @@ class Batching:
             if period_s > 0:
                 time.sleep(period_s)
         return EXIT_OK
+
+
+class PlantWatch:
+    """Whether the plant is on the graph (a publisher of ``odom``). When it goes away the nodes
+    keep serving, as ROS nodes do: they log it once and reset their per-flight state
+    (``on_gone``), ready for the next flight; the recorder finalizes its bag (``gone_for``)."""
+
+    def __init__(self, node: Node, on_gone: Callable[[], None] | None = None, period_s: float = 1.0) -> None:
+        self.node = node
+        self.on_gone = on_gone
+        self.seen = False
+        self.gone_at: float | None = None
+        if period_s > 0:
+            node.create_timer(period_s, self.check)
+
+    def check(self) -> bool:
+        """Look now; True while the plant is there."""
+        present = self.node.count_publishers(C.ODOM) > 0
+        if present:
+            if self.gone_at is not None:
+                self.node.get_logger().info("the plant is back")
+            self.seen, self.gone_at = True, None
+        elif self.seen and self.gone_at is None:
+            self.gone_at = time.monotonic()
+            self.node.get_logger().info("the plant is gone (no publisher on odom); still serving")
+            if self.on_gone:
+                self.on_gone()
+        return present
+
+    def gone_for(self) -> float:
+        """Seconds since the plant went away (0 while it is there or before it ever came)."""
+        return 0.0 if self.gone_at is None else time.monotonic() - self.gone_at
 
 
 def lookahead_from(p: dict[str, Any]) -> Lookahead:
@@ -209,10 +243,19 @@ def contract_subscription(node: Node, topic: str, callback: Callable[[bytes], No
     return node.create_subscription(msg_type(t.type), topic, callback, qos_profile(t.qos), raw=True)
 
 
-def wait_acked(publishers: list[Any], seconds: float = 2.0) -> None:
-    """Before exiting: let reliable readers (the recorder) acknowledge everything published."""
+def wait_acked(publishers: list[Any], seconds: float = 3.0) -> None:
+    """Before exiting: let reliable readers (the recorder) acknowledge everything published,
+    all publishers at once (acknowledgements come with the writers' heartbeats, so waiting for
+    one after the other would add their delays up), at most ``seconds`` in all."""
     from rclpy.duration import Duration
 
-    for pub in publishers:
-        with contextlib.suppress(Exception):  # best effort at shutdown
-            pub.wait_for_all_acked(Duration(seconds=seconds))
+    pending = list(publishers)
+    deadline = time.monotonic() + seconds
+    while pending and time.monotonic() < deadline:
+        for pub in list(pending):
+            try:
+                acked = pub.wait_for_all_acked(Duration(nanoseconds=10_000_000))
+            except Exception:  # best effort at shutdown (e.g. the context is already down)
+                acked = True
+            if acked:
+                pending.remove(pub)

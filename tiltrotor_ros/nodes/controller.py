@@ -21,12 +21,15 @@ from ..core.plant import OBS_SIZE
 from ..graph import messages as G
 from ..graph.parameters import run_config_from
 from .common import (
+    PlantWatch,
     contract_publisher,
     contract_subscription,
     declare_parameters,
     run_node,
     wait_acked,
 )
+
+MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is at most 50 ahead)
 
 
 class Controller(Node):
@@ -45,6 +48,8 @@ class Controller(Node):
             self.obs, self.omega, np.zeros(4), np.zeros(4), np.zeros((4, 4)), *self.params, self.out
         )
         self.pending: dict[int, dict[str, bytes]] = {}
+        self.initial_omega = self.omega.copy()
+        self.watch = PlantWatch(self, on_gone=self.reset)
         self.pub_cmd = contract_publisher(self, C.ROTOR_CMD)
         self.pub_status = contract_publisher(self, C.CONTROLLER_STATUS)
         for topic in (C.ODOM, C.TILT_SETPOINT, C.REFERENCE):
@@ -53,6 +58,11 @@ class Controller(Node):
             )
         self.get_logger().info(f"{self.cfg.decoupler} decoupler, gains read as {self.cfg.reading}")
 
+    def reset(self) -> None:
+        """A new flight starts from the initial rotor speeds with nothing pending."""
+        self.omega = self.initial_omega.copy()
+        self.pending.clear()
+
     def on_message(self, topic: str, data: bytes) -> None:
         stamp = M.stamp_of(data)
         box = self.pending.setdefault(stamp, {})
@@ -60,6 +70,14 @@ class Controller(Node):
         if len(box) == 3:
             del self.pending[stamp]
             self.step(stamp, box)
+            # Steps complete in stamp order: an older stamp still pending never will (stray or
+            # lost traffic); drop it, so the map stays bounded.
+            for s in [s for s in self.pending if s < stamp]:
+                del self.pending[s]
+        elif len(self.pending) > MAX_PENDING:
+            oldest = min(self.pending)
+            del self.pending[oldest]
+            self.get_logger().warning(f"dropped stamp {oldest} ns: more than {MAX_PENDING} steps pending")
 
     def step(self, stamp: int, box: dict[str, bytes]) -> None:
         _, alpha, rate = M.decode_tilt_setpoint(box[C.TILT_SETPOINT])

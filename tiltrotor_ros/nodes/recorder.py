@@ -1,13 +1,16 @@
 """Recorder node: records every contract topic, serialized, into a rosbag2-layout MCAP bag.
 
 Raw subscriptions hand over the CDR bytes untouched; log time = publish time = the message's
-header stamp (``/clock``: its time). With ``expected_steps`` > 0 it finishes by itself once every
-handshake topic holds that many messages; on SIGINT or SIGTERM it finalizes what it has.
+header stamp (``/clock``: its time). The plant owns the flight's length: the recorder finishes by
+itself once the plant has gone away (no publisher on ``odom``) and nothing has arrived for
+``plant_gone_s``; on SIGINT or SIGTERM (also sent when its supervisor dies) it finalizes what
+it has.
 """
 
 from __future__ import annotations
 
 import signal
+import time
 
 from rclpy.node import Node
 
@@ -21,6 +24,7 @@ from .common import (
     EXIT_BAD_INPUT,
     Batching,
     NodeFailure,
+    PlantWatch,
     contract_subscription,
     declare_parameters,
     run_node,
@@ -32,21 +36,21 @@ class Recorder(Node):
         super().__init__("recorder")
         p = declare_parameters(self, "recorder")
         o = options_from("recorder", p)
-        self.expected = o.expected_steps
+        self.plant_gone_s = o.plant_gone_s
         self.batching = Batching(p)
+        self.watch = PlantWatch(self, period_s=0.0)
+        self.last_message = time.monotonic()
         meta = {"run_config": o.run_config} if o.run_config else {}
         try:
             self.bag = BagWriter.create(o.bag, namespace=self.get_namespace(), chunk_size=o.chunk_size,
                                         run_metadata=meta)  # fmt: skip
         except (BagExistsError, OSError) as exc:
             raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
-        self.done = False
         for t in C.TOPICS:
             topic = C.resolve(t.name, self.get_namespace())
             contract_subscription(
                 self, t.name, lambda data, topic=topic: self.on_message(topic, data)
             )
-        self.handshake = [C.resolve(t.name, self.get_namespace()) for t in C.TOPICS if t.handshake]
         self.get_logger().info(f"recording {len(C.TOPICS)} topics to {self.bag.path}")
 
     def on_message(self, topic: str, data: bytes) -> None:
@@ -56,9 +60,13 @@ class Recorder(Node):
             self.get_logger().warning(f"dropped an undecodable message on {topic}")
             return
         self.bag.write(topic, stamp, bytes(data))
-        # The recording can only be complete when this topic has just reached the expected count.
-        if self.expected and not self.done and self.bag.count(topic) == self.expected:
-            self.done = all(self.bag.count(t) >= self.expected for t in self.handshake)
+        self.last_message = time.monotonic()
+
+    def done(self) -> bool:
+        """The plant has gone away and everything it caused has arrived."""
+        self.watch.check()
+        quiet = time.monotonic() - self.last_message
+        return self.watch.gone_for() >= self.plant_gone_s and quiet >= self.plant_gone_s
 
     def close(self) -> None:
         self.bag.close()
@@ -73,7 +81,7 @@ def _spin(node: Recorder) -> int:
     signal.signal(signal.SIGTERM, on_term)
     # Off the lockstep's critical path: wake at most every batch_period_s and take what has
     # arrived (reliable keep-all queues hold it), instead of waking once per message.
-    return node.batching.spin(node, done=lambda: node.done)
+    return node.batching.spin(node, done=node.done)
 
 
 def main(args: list[str] | None = None) -> int:

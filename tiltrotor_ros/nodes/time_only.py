@@ -13,6 +13,7 @@ from ..config import RunConfig
 from ..graph.parameters import options_from, run_config_from
 from .common import (
     Batching,
+    PlantWatch,
     contract_publisher,
     contract_subscription,
     declare_parameters,
@@ -36,6 +37,7 @@ class TimeOnlyNode(Node):
         self.setup(run_config_from(self.NAME, p))
         self.message(0)  # compile the model (or load it from the cache) before any endpoint exists
         self.lookahead = lookahead_from(p)
+        self.watch = PlantWatch(self, on_gone=self.lookahead.reset)
         self.batching = Batching(p)
         self.pub = contract_publisher(self, self.TOPIC)
         contract_subscription(self, C.ODOM, self.on_odom)

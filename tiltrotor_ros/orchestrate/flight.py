@@ -1,14 +1,18 @@
-"""Start, follow and stop one flight of the node graph."""
+"""Start, follow and stop one flight of the node graph (``tiltrotor fly`` and the Python API).
+
+The five nodes run as supervised processes (``supervisor``) on a ROS domain leased for the
+flight (``domains``). None can outlive the orchestrator: each asks the kernel for SIGTERM when
+it dies (the recorder finalizes its bag on it). The plant ends the flight; the recorder then
+finalizes by itself once the plant's publishers are gone; the rest are stopped in order. Each
+node's log goes to the ROS log directory (``flight_log_dir``), nothing to temporary files.
+"""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
 import signal
-import subprocess
-import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -19,24 +23,29 @@ from typing import Any
 from msgs_schema.contract import DEFAULT_NAMESPACE
 
 from ..config import RunConfig, config_record
-from ..graph import resources
 from ..graph.parameters import EXECUTORS, from_run_config, params_yaml
 from .domains import DomainLease
 from .executables import ament_prefix_path, command
+from .supervisor import Child, Supervisor, describe
 
 START_ORDER = ("recorder", "controller", "gait_scheduler", "reference_generator", "sim_node")
-STOP_ORDER = ("sim_node", "gait_scheduler", "reference_generator", "controller", "recorder")
+# The plant first; then its peers together; the recorder last, so it keeps all they sent.
+STOP_ORDER = (("sim_node",), ("gait_scheduler", "reference_generator", "controller"), ("recorder",))
 EXIT_INTERRUPTED = 130
+RECORDER_STALL_S = 15.0  # the recorder is given up on after this long without writing
+PLANT_GONE_S = 0.3  # the recorder finalizes this long after the plant's publishers are gone
+DOMAIN_IDS = range(0, 233)  # what ROS 2 allows (0-101 are safe everywhere; up to 232 on Linux)
 
 
 class FlightError(RuntimeError):
-    pass
+    """A flight that cannot start (bag in the way, no free domain, bad option): one line."""
 
 
 @dataclass
 class FlightResult:
-    """Outcome of ``fly``. ``status``: ok | failed | interrupted (then ``evaluation`` may still
-    hold what the bag kept); ``exit_codes``: per node; ``message``: one line for the user."""
+    """Outcome of ``fly``. ``status``: ok | diverged | failed | interrupted (then ``evaluation``
+    may still hold what the bag kept); ``exit_codes``: per node; ``message``: one line for the
+    user; ``logs``: the folder with each node's log and the parameter file."""
 
     status: str
     bag: str
@@ -67,6 +76,7 @@ class FlightResult:
             "domain_id": self.domain_id,
             "exit_codes": self.exit_codes,
             "message": self.message,
+            "logs": self.logs,
             "processes": self.processes,
             "compile_time_s": self.compile_time_s,
             "evaluation": ev,
@@ -84,28 +94,74 @@ def child_env(domain_id: int) -> dict[str, str]:
     return env
 
 
-def _stop(proc: subprocess.Popen, grace: float = 5.0) -> int | None:
-    """SIGINT, then SIGTERM, then SIGKILL, each with a timeout; returns the exit code."""
-    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-        if proc.poll() is not None:
-            break
-        try:
-            proc.send_signal(sig)
-        except ProcessLookupError:
-            break
-        try:
-            proc.wait(timeout=wait)
-        except subprocess.TimeoutExpired:
-            continue
-    return proc.poll()
+def ros_log_dir() -> Path:
+    """Where ROS 2 keeps logs: ``ROS_LOG_DIR``, else ``ROS_HOME/log``, else ``~/.ros/log``."""
+    if os.environ.get("ROS_LOG_DIR"):
+        return Path(os.environ["ROS_LOG_DIR"])
+    return Path(os.environ.get("ROS_HOME") or Path.home() / ".ros") / "log"
 
 
-def _describe(code: int | None) -> str:
-    if code is None:
-        return "still running"
-    if code < 0:
-        return f"killed by {signal.Signals(-code).name}"
-    return f"exit status {code}"
+def flight_log_dir(bag: Path) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return ros_log_dir() / "tiltrotor_fly" / f"{stamp}_{bag.name}_{os.getpid()}"
+
+
+BAG_FILES = ("metadata.yaml", "run_params.yaml")
+
+
+def is_bag_dir(path: Path) -> bool:
+    """A directory that holds a bag and nothing a user could lose: metadata.yaml and/or .mcap
+    files (with their recovery leftovers)."""
+    names = [p.name for p in path.iterdir()]
+    bagish = [n for n in names if n in BAG_FILES or ".mcap" in n]
+    return bool(bagish) and len(bagish) == len(names)
+
+
+def prepare_bag(bag: Path, overwrite: bool) -> None:
+    if not bag.exists():
+        return
+    if not bag.is_dir():
+        raise FlightError(f"{bag}: exists and is not a directory")
+    if not any(bag.iterdir()):
+        return
+    if not overwrite:
+        raise FlightError(f"{bag}: bag directory exists and is not empty (use another --bag or --overwrite)")
+    if not is_bag_dir(bag):
+        raise FlightError(f"{bag}: not a bag (files other than metadata.yaml and *.mcap); "
+                          "--overwrite only replaces bags")  # fmt: skip
+    shutil.rmtree(bag)
+
+
+def lease_domain(domain_id: int | None) -> DomainLease:
+    if domain_id is not None and domain_id not in DOMAIN_IDS:
+        raise FlightError(f"ROS domain id {domain_id}: must be in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}")
+    try:
+        return DomainLease(domain_id).__enter__()
+    except RuntimeError as exc:
+        raise FlightError(f"{exc}: flights lease their own domain so that two never hear each other") from None
+
+
+class _Interrupts:
+    """SIGINT, SIGTERM and SIGHUP (a closed terminal) end the flight in order (main thread only)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+    def __init__(self) -> None:
+        self.flag = False
+        self.old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Interrupts:
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self.old[s] = signal.signal(s, self._on)
+        return self
+
+    def _on(self, signum: int, frame: object) -> None:
+        self.flag = True
+
+    def __exit__(self, *exc: object) -> None:
+        for s, h in self.old.items():
+            signal.signal(s, h)
 
 
 def fly(
@@ -116,219 +172,167 @@ def fly(
     progress: Callable[[float, float], None] | None = None,
     overwrite: bool = False,
     evaluate_bag: bool = True,
-    on_started: Callable[[dict[str, subprocess.Popen]], None] | None = None,
+    on_started: Callable[[dict[str, Any]], None] | None = None,
     watchdog_s: float = 10.0,
     lookahead: bool = True,
     executor: str | None = None,
+    notify: Callable[[str], None] | None = None,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
+    ``progress(t, total)`` follows the simulated time; ``notify(line)`` gets one-line notices
+    (the domain and how to attach to it); ``on_started`` the node processes by name.
     ``lookahead``: pipeline the time-only nodes and batch them and the recorder off the critical
     path (``from_run_config``); ``executor``: the nodes' executor (``EXECUTORS``; default: the
     environment's ``TILTROTOR_EXECUTOR`` or direct). Neither changes the numbers.
-    Raises FlightError for problems before any node starts (bag exists, no free domain)."""
+    Raises FlightError for problems before any node starts (bag in the way, no free domain)."""
     if executor is not None and executor not in EXECUTORS:
         raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
     from ..engine import warm_up
 
+    bag = Path(bag).resolve()
+    prepare_bag(bag, overwrite)
     # Compile the core's kernels once here (or load them from the cache): the nodes then load
     # them from the cache instead of compiling five at once while the plant's watchdog runs.
     compile_s = warm_up(cfg)
-    bag = Path(bag).resolve()
-    if bag.exists() and any(bag.iterdir()):
-        if not overwrite:
-            raise FlightError(
-                f"{bag}: bag directory exists and is not empty (use another --bag or --overwrite)"
-            )
-        shutil.rmtree(bag)
-    logdir = Path(tempfile.mkdtemp(prefix="tiltrotor-fly-"))
+    lease = lease_domain(domain_id)
+    logdir = flight_log_dir(bag)
     node_params = from_run_config(
         cfg, bag=str(bag), peers=["gait_scheduler", "reference_generator", "controller", "recorder"],
         lookahead=lookahead,
     )  # fmt: skip
     node_params["recorder"]["run_config"] = json.dumps(config_record(cfg, engine="ros"))
+    node_params["recorder"]["plant_gone_s"] = PLANT_GONE_S
     node_params["sim_node"]["watchdog_timeout_s"] = float(watchdog_s)
-    params_file = logdir / "params.yaml"
-    params_file.write_text(params_yaml(node_params, namespace))
-    procs: dict[str, subprocess.Popen] = {}
-    logs: dict[str, Any] = {}
-    interrupted = {"flag": False}
-    sim = {"t": 0.0, "started": None, "ended": None}
+    sim: dict[str, Any] = {"t": 0.0, "started": None, "ended": None}
     total = cfg.steps * cfg.dt_ns / 1e9
 
-    def on_signal(signum, frame):
-        interrupted["flag"] = True
+    def on_report(child: Child, rep: dict[str, Any]) -> None:
+        if child.name != "sim_node":
+            return
+        if rep["kind"] == "started":
+            sim["started"] = time.monotonic()
+        elif rep["kind"] == "progress":
+            sim["t"] = float(rep.get("t", 0.0))
+            if progress:
+                progress(sim["t"], total)
+        elif rep["kind"] == "done":
+            sim["ended"] = time.monotonic()
 
-    old_int = (
-        signal.signal(signal.SIGINT, on_signal)
-        if threading.current_thread() is threading.main_thread()
-        else None
-    )
-    old_term = signal.signal(signal.SIGTERM, on_signal) if old_int is not None else None
+    env = child_env(lease.id)
+    if executor is not None:
+        env["TILTROTOR_EXECUTOR"] = executor
     failure = ""
-    with DomainLease(domain_id) as lease:
-        env = child_env(lease.id)
-        if executor is not None:
-            env["TILTROTOR_EXECUTOR"] = executor
-        try:
+    try:
+        with _Interrupts() as interrupts, Supervisor(env, logdir, on_report) as sup:
+            params_file = logdir / "params.yaml"
+            params_file.write_text(params_yaml(node_params, namespace))
+            if notify:
+                notify(attach_hint(lease.id, namespace, logdir))
             for name in START_ORDER:
-                argv = [
-                    *command(name),
-                    "--ros-args",
-                    "-r",
-                    f"__ns:={namespace}",
-                    "--params-file",
-                    str(params_file),
-                ]
-                logs[name] = open(logdir / f"{name}.log", "wb")  # noqa: SIM115
-                procs[name] = subprocess.Popen(
-                    argv, env=env, stdin=subprocess.DEVNULL,
-                    stdout=subprocess.PIPE if name == "sim_node" else logs[name], stderr=logs[name],
-                    start_new_session=True,
-                )  # fmt: skip
+                argv = [*command(name), "--ros-args", "-r", f"__ns:={namespace}", "--params-file",
+                        str(params_file)]  # fmt: skip
+                sup.start(name, argv)
             if on_started:
-                on_started(procs)
-            reader = threading.Thread(
-                target=_follow,
-                args=(procs["sim_node"], logs["sim_node"], sim, total, progress),
-                daemon=True,
-            )
-            reader.start()
-            # Follow: the plant ends the flight; any other node ending first is a failure.
-            while True:
-                if interrupted["flag"]:
-                    failure = "interrupted"
-                    break
-                code = procs["sim_node"].poll()
-                if code is not None:
-                    if code != 0:
-                        failure = f"sim_node failed ({_describe(code)}): {_last_error(logdir / 'sim_node.log')}"
-                    break
-                # The recorder may finish by itself (exit 0) once it holds every step.
-                dead = [n for n, p in procs.items() if n != "sim_node" and p.poll() is not None
-                        and not (n == "recorder" and p.returncode == 0)]  # fmt: skip
-                if dead:
-                    n = dead[0]
-                    failure = f"{n} died ({_describe(procs[n].returncode)}): {_last_error(logdir / f'{n}.log')}"
-                    break
-                time.sleep(0.05)
-            reader.join(timeout=2.0)
+                on_started({n: c.proc for n, c in sup.children.items()})
+            failure = _follow(sup, interrupts)
+            codes = sup.stop(STOP_ORDER[:2])  # the peers first, while the recorder still acks
+            if not failure:
+                _wait_for_recorder(sup, bag)
+            codes.update(sup.stop(STOP_ORDER[2:]))
             sim["ended"] = sim["ended"] or time.monotonic()
             if not failure:
-                # The recorder finishes by itself once it holds every step; wait while it writes.
-                _wait_while_writing(procs["recorder"], bag)
-        finally:
-            codes: dict[str, int | None] = {}
-            for name in STOP_ORDER:
-                if name in procs:
-                    codes[name] = _stop(procs[name])
-            for f in logs.values():
-                f.close()
-            if old_int is not None:
-                signal.signal(signal.SIGINT, old_int)
-                signal.signal(signal.SIGTERM, old_term)
-        domain = lease.id
-    if not failure:
-        bad = {n: c for n, c in codes.items() if c != 0}
-        if bad:
-            failure = "; ".join(
-                f"{n} {_describe(c)}: {_last_error(logdir / f'{n}.log')}" for n, c in bad.items()
-            )
+                failure = "; ".join(f"{n} {describe(c)}: {sup.children[n].last_problem()}"
+                                    for n, c in codes.items() if c != 0)  # fmt: skip
+            processes = {n: c.reports.get("resources") for n, c in sup.children.items()}
+    finally:
+        lease.__exit__(None, None, None)
+    for p in processes.values():
+        if p:
+            p.pop("kind", None)
     wall = (sim["ended"] - sim["started"]) if sim["started"] else 0.0
     status = "interrupted" if failure == "interrupted" else ("failed" if failure else "ok")
     result = FlightResult(
-        status=status, bag=str(bag), domain_id=domain, exit_codes=codes, steps=0,
+        status=status, bag=str(bag), domain_id=lease.id, exit_codes=codes, steps=0,
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
-        message=failure, logs=str(logdir),
-        processes={n: _resources(logdir / f"{n}.log") for n in procs}, compile_time_s=compile_s,
+        message=failure, logs=str(logdir), processes=processes, compile_time_s=compile_s,
     )  # fmt: skip
-    if bag.is_dir() and list(bag.glob("*.mcap")):
-        from ..bag.repair import needs_recovery, recover
-
-        if needs_recovery(bag):  # the recorder died: keep what it wrote, readable by any tool
-            try:
-                recover(bag)
-                result.message = (
-                    result.message + "; " if result.message else ""
-                ) + "bag recovered up to the failure"
-            except Exception as exc:
-                result.message += f"; bag recovery failed: {exc}"
-    if bag.is_dir():
-        shutil.copy(params_file, bag / "run_params.yaml")
-    if evaluate_bag and bag.is_dir() and list(bag.glob("*.mcap")):
-        from ..bag.evaluate import evaluate
-        from ..bag.reader import BagError, read_flight
-
-        try:
-            flight = read_flight(bag)
-            result.evaluation = evaluate(flight, cfg.sup_start_s)
-            result.steps = result.evaluation["steps"]
-            short = {t: n for t, n in flight.counts.items() if n != cfg.steps}
-            if result.status == "ok" and (short or result.steps != cfg.steps):  # never silent
-                result.status = "failed"
-                result.message = f"the bag is incomplete ({cfg.steps} steps flown): " + (
-                    ", ".join(f"{t} {n}" for t, n in sorted(short.items()))
-                    or f"{result.steps} steps of odom"
-                )
-        except BagError as exc:
-            result.message = (result.message + "; " if result.message else "") + str(exc)
-            if status == "ok":
-                result.status = "failed"
+    _finish_bag(result, bag, cfg, params_file, evaluate_bag)
     return result
 
 
-def _follow(proc: subprocess.Popen, log, sim: dict, total: float, progress) -> None:
-    """Read the plant's stdout: progress lines update the simulated time; the rest goes to its log."""
-    assert proc.stdout is not None
-    for raw in proc.stdout:
-        line = raw.decode(errors="replace")
-        if line.startswith("progress "):
-            if sim["started"] is None:
-                sim["started"] = time.monotonic()
-            try:
-                sim["t"] = float(line.split()[1])
-            except (IndexError, ValueError):
-                continue
-            if progress:
-                progress(sim["t"], total)
-            if sim["t"] >= total - 1e-9:
-                sim["ended"] = time.monotonic()
-        elif line.startswith("started"):
-            sim["started"] = time.monotonic()
-        else:
-            log.write(raw)
-            log.flush()
+def attach_hint(domain: int, namespace: str, logdir: Path) -> str:
+    mine = os.environ.get("ROS_DOMAIN_ID")
+    note = (f" (your ROS_DOMAIN_ID={mine} is not used: flights lease their own domain so that "
+            "two never hear each other; --domain-id picks one)" if mine and mine != str(domain) else "")  # fmt: skip
+    return (f"ROS domain {domain}, localhost only{note}; watch it with: ROS_DOMAIN_ID={domain} "
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ros2 topic echo {namespace.rstrip('/')}/odom; "
+            f"logs in {logdir}")  # fmt: skip
 
 
-RECORDER_STALL_S = 15.0  # the recorder is given up on after this long without writing
+def _follow(sup: Supervisor, interrupts: _Interrupts) -> str:
+    """Until the plant ends the flight: '' when it ended well, else what went wrong."""
+    plant = sup.children["sim_node"]
+    while True:
+        if interrupts.flag:
+            return "interrupted"
+        code = plant.returncode
+        if code is not None:
+            return "" if code == 0 else f"sim_node failed ({describe(code)}): {plant.last_problem()}"
+        # The recorder may finish by itself (exit 0) once the plant is gone.
+        for c in sup.ended():
+            if c.name != "sim_node" and not (c.name == "recorder" and c.returncode == 0):
+                return f"{c.name} died ({c.describe_exit()}): {c.last_problem()}"
+        time.sleep(0.05)
 
 
-def _wait_while_writing(recorder: subprocess.Popen, bag: Path) -> None:
+def _wait_for_recorder(sup: Supervisor, bag: Path) -> None:
     """Wait for the recorder to finish by itself, as long as its bag keeps growing."""
     last, since = -1, time.monotonic()
-    while recorder.poll() is None and time.monotonic() - since < RECORDER_STALL_S:
+    while sup.children["recorder"].returncode is None and time.monotonic() - since < RECORDER_STALL_S:
         size = sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.is_dir() else 0
         if size != last:
             last, since = size, time.monotonic()
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            recorder.wait(timeout=0.5)
+        sup.wait("recorder", 0.5)
 
 
-def _resources(log: Path) -> dict[str, float] | None:
+def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Path, evaluate_bag: bool) -> None:
+    """Recover a bag the recorder could not finalize, keep the parameters beside it, evaluate it
+    and hold the flight to it: a short bag is a failure, a diverged run is called so."""
+    if not (bag.is_dir() and list(bag.glob("*.mcap"))):
+        return
+    from ..bag.repair import needs_recovery, recover
+
+    if needs_recovery(bag):  # the recorder died: keep what it wrote, readable by any tool
+        try:
+            recover(bag)
+            result.message = (result.message + "; " if result.message else "") + "bag recovered up to the failure"
+        except Exception as exc:
+            result.message += f"; bag recovery failed: {exc}"
+    shutil.copy(params_file, bag / "run_params.yaml")
+    if not evaluate_bag:
+        return
+    from ..bag.evaluate import evaluate
+    from ..bag.reader import BagError, read_flight
+
     try:
-        return resources.parse(log.read_text(errors="replace"))
-    except OSError:
-        return None
-
-
-def _last_error(log: Path) -> str:
-    """The last error line a node logged (for the one-line failure message)."""
-    try:
-        lines = log.read_text(errors="replace").strip().splitlines()
-    except OSError:
-        return "no log"
-    lines = [ln for ln in lines if not ln.startswith(resources.TAG)]
-    for line in reversed(lines):
-        if "ERROR" in line or "Error" in line or "error:" in line:
-            return line.strip()[-300:]
-    return lines[-1].strip()[-300:] if lines else "no output"
+        flight = read_flight(bag)
+        result.evaluation = evaluate(flight, cfg.sup_start_s, cfg.limits)
+        result.steps = result.evaluation["steps"]
+    except BagError as exc:
+        result.message = (result.message + "; " if result.message else "") + str(exc)
+        if result.status == "ok":
+            result.status = "failed"
+        return
+    if result.status != "ok":
+        return
+    short = {t: n for t, n in flight.counts.items() if n != cfg.steps}
+    if short or result.steps != cfg.steps:  # never silent
+        result.status = "failed"
+        result.message = f"the bag is incomplete ({cfg.steps} steps flown): " + (
+            ", ".join(f"{t} {n}" for t, n in sorted(short.items())) or f"{result.steps} steps of odom"
+        )
+    elif result.evaluation.get("status") == "diverged":
+        result.status = "diverged"
+        d = result.evaluation.get("divergence") or {}
+        result.message = f"diverged at t = {d.get('t_s', float('nan')):.3f} s: {d.get('reason', '')}"

@@ -1,0 +1,131 @@
+"""The supervisor on plain Python children (no ROS): status reports, exits, the last problem a
+child logged, stop escalation, and children that cannot outlive it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from tiltrotor_ros.orchestrate.flight import FlightError, is_bag_dir, prepare_bag
+from tiltrotor_ros.orchestrate.supervisor import Supervisor, last_problem, wait_until
+
+CHILD = [sys.executable, "-c"]
+REPORTER = textwrap.dedent("""
+    import time
+    from tiltrotor_ros.graph import status
+    status.die_with_parent()
+    status.report("started", steps=3)
+    for k in range(3):
+        status.report("progress", t=k + 1.0)
+    print("[INFO] all fine", flush=True)
+    print("[WARN] a warning", flush=True)
+    print("[INFO] after it", flush=True)
+""")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie (exited, not yet reaped by its parent) is not alive either.
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().split(")")[-1].split()[0] != "Z"
+
+
+def test_reports_arrive_as_values_and_the_last_problem_is_the_warning(tmp_path):
+    seen = []
+    with Supervisor(dict(os.environ), tmp_path, on_report=lambda c, r: seen.append(r["kind"])) as sup:
+        child = sup.start("a", [*CHILD, REPORTER])
+        assert sup.wait("a", 30) == 0
+        wait_until(lambda: "progress" in child.reports and child.reports["progress"]["t"] == 3.0, 5)
+    assert child.reports["started"]["steps"] == 3
+    assert seen[:4] == ["started", "progress", "progress", "progress"]
+    assert child.last_problem() == "[WARN] a warning"  # not the later INFO line
+
+
+def test_last_problem_says_when_there_was_none_and_reads_tracebacks(tmp_path):
+    log = tmp_path / "x.log"
+    log.write_text("[INFO] one\n[INFO] two\n")
+    assert last_problem(log) == "it logged no warning or error"
+    log.write_text('[INFO] one\nTraceback (most recent call last):\n  File "x", line 1\nKeyError: 3\n')
+    assert last_problem(log) == "KeyError: 3"
+    assert last_problem(tmp_path / "missing.log") == "no log"
+
+
+def test_stop_escalates_to_sigterm_and_continues_a_stopped_child(tmp_path):
+    stubborn = (
+        "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+        "print('ready', flush=True)\ntime.sleep(60)"
+    )
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        a = sup.start("a", [*CHILD, stubborn])
+        b = sup.start("b", [*CHILD, "import time; print('ready', flush=True); time.sleep(60)"])
+        assert wait_until(lambda: "ready" in a.log_path.read_text() and "ready" in b.log_path.read_text(), 20)
+        os.kill(b.pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        codes = sup.stop([["a", "b"]], grace=(0.5, 2.0))
+    assert codes["a"] == -signal.SIGTERM  # it ignored SIGINT
+    assert codes["b"] != 0 and codes["b"] != -signal.SIGKILL  # continued, then ended by SIGINT
+    assert time.monotonic() - t0 < 4.0  # the stage's children were stopped together
+
+
+SUPERVISING = """
+import os, sys, time
+from pathlib import Path
+from tiltrotor_ros.orchestrate.supervisor import Supervisor
+sup = Supervisor(dict(os.environ), Path(sys.argv[1])).__enter__()
+child = sup.start("sleeper", [sys.executable, "-c", SLEEPER])
+while "started" not in child.reports:
+    time.sleep(0.05)
+print(child.pid, flush=True)
+time.sleep(120)
+""".replace("SLEEPER", repr("""
+import time
+from tiltrotor_ros.graph import status
+status.die_with_parent()
+status.report("started")
+time.sleep(120)
+"""))
+
+
+
+def test_a_child_does_not_outlive_a_killed_supervisor(tmp_path):
+    """Reported: after kill -9 of the orchestrator its nodes ran on (one for 15 minutes)."""
+    boss = subprocess.Popen([*CHILD, SUPERVISING, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    pid = int(boss.stdout.readline())
+    assert _alive(pid)
+    boss.kill()
+    boss.wait()
+    assert wait_until(lambda: not _alive(pid), 2.0), "the child outlived its supervisor"
+
+
+def _bag(path: Path) -> Path:
+    path.mkdir()
+    (path / "metadata.yaml").write_text("x")
+    (path / "b_0.mcap").write_bytes(b"x")
+    return path
+
+
+def test_overwrite_replaces_bags_only(tmp_path):
+    bag = _bag(tmp_path / "bag")
+    assert is_bag_dir(bag)
+    prepare_bag(bag, overwrite=True)
+    assert not bag.exists()
+    mine = _bag(tmp_path / "mine")
+    (mine / "thesis.tex").write_text("years of work")
+    with pytest.raises(FlightError, match="not a bag"):
+        prepare_bag(mine, overwrite=True)
+    assert (mine / "thesis.tex").exists()
+    with pytest.raises(FlightError, match="--overwrite"):
+        prepare_bag(_bag(tmp_path / "other"), overwrite=False)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(FlightError, match="not a directory"):
+        prepare_bag(tmp_path / "file", overwrite=True)
