@@ -97,7 +97,7 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--seconds", type=float, default=5.0)
-    ap.add_argument("--executor", choices=("direct", "single", "events"), default=None,
+    ap.add_argument("--executor", choices=("direct", "single"), default=None,
                     help="both processes' executor (default: the nodes' default, direct)")  # fmt: skip
     ap.add_argument("--answer", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--json", action="store_true")

@@ -11,6 +11,8 @@ from collections.abc import Sequence
 from functools import cache
 from typing import Any
 
+import numpy as np
+
 from . import cdr
 from .contract import (
     BODY_FRAME,
@@ -63,7 +65,9 @@ class _Codec:
 
     def __init__(self, type_name: str, prototype: dict[str, Any], paths: list[str]) -> None:
         self.template = cdr.Template(type_name, prototype)
+        self.pristine = bytes(self.template.buf)  # before any pack (the packer fills in place)
         self.type_name = type_name
+        self.pack_paths = list(paths)
         self.pack = self.template.packer(paths)
         self.unpack = self.template.unpacker(paths)
 
@@ -157,6 +161,190 @@ def reference(stamp_ns: int, axes: Sequence[Vec]) -> bytes:
     """``axes`` = (x, y, z, yaw), each (value, 1st, 2nd, 3rd derivative)."""
     flat = [axes[i][k] for i in range(4) for k in range(4)]
     return _codecs()["reference"].pack(*split_stamp(stamp_ns), *flat)
+
+
+# ---- batch encoders ---------------------------------------------------------------------------
+#
+# ``batch.<kind>``: the column-wise twins of the encoders above: N messages at once from arrays
+# (row i = message i), as an [N, size] uint8 array whose row i is exactly the bytes the
+# per-message encoder gives for row i's values (every contract message has a fixed size: fixed
+# names and array lengths). Each kind's template is broadcast into the rows and its numeric fields
+# are written through a numpy structured dtype at the template's byte offsets (unaligned offsets
+# are fine). ``out`` may be a strided [N, size] view into a larger buffer (e.g. the payload
+# columns of framed MCAP records) whose last axis is contiguous.
+
+
+class _Batch:
+    """One message kind's batch encoder: ``groups`` names the template paths each argument
+    fills (argument j: an [N, len(groups[j])] array, an [N] array for a one-path group, or a
+    scalar broadcast to every row); together they cover every path the packer writes."""
+
+    def __init__(self, codec: _Codec, groups: list[list[str]], packer_paths: list[str]) -> None:
+        t = codec.template
+        if sorted(p for g in groups for p in g) != sorted(packer_paths):
+            raise ValueError(f"{codec.type_name}: batch paths differ from the packer's")
+        self.size = t.size
+        self.row = np.frombuffer(codec.pristine, dtype=np.uint8)
+        names: list[str] = []
+        formats: list[Any] = []
+        offsets: list[int] = []
+        # (field, argument, first column, last column + 1, argument is one column)
+        self.plan: list[tuple[str, int, int, int, bool]] = []
+        for j, paths in enumerate(groups):
+            c = 0
+            while c < len(paths):
+                off, fmt = t.slots[paths[c]]
+                item = np.dtype(fmt)
+                n = 1  # extend over following paths that sit right after it, same type
+                while c + n < len(paths) and t.slots[paths[c + n]] == (
+                    off + n * item.itemsize,
+                    fmt,
+                ):
+                    n += 1
+                name = f"f{len(names)}"
+                names.append(name)
+                formats.append(item if n == 1 else (item, (n,)))
+                offsets.append(off)
+                self.plan.append((name, j, c, c + n, len(paths) == 1))
+                c += n
+        self.dtype = np.dtype(
+            {"names": names, "formats": formats, "offsets": offsets, "itemsize": t.size}
+        )
+        self.arity = len(groups)
+
+    def encode(self, n: int, out: np.ndarray | None, *args: Any) -> np.ndarray:
+        if len(args) != self.arity:
+            raise TypeError(f"expected {self.arity} value arrays, got {len(args)}")
+        if out is None:
+            out = np.empty((n, self.size), dtype=np.uint8)
+        elif out.shape != (n, self.size) or out.dtype != np.uint8 or out.strides[1] != 1:
+            raise ValueError(f"out must be a uint8 array of shape ({n}, {self.size}) with "
+                             f"contiguous rows, got {out.dtype} {out.shape}")  # fmt: skip
+        if n == 0:
+            return out
+        out[:] = self.row
+        rec = out.view(self.dtype)[:, 0]
+        for name, j, c0, c1, single in self.plan:
+            v = args[j]
+            if np.ndim(v) == 0:
+                rec[name] = v
+                continue
+            v = np.asarray(v)
+            if v.shape[0] != n:
+                raise ValueError(f"value array {j} has {v.shape[0]} rows, expected {n}")
+            if single:
+                rec[name] = v if v.ndim == 1 else v[:, 0]
+            else:
+                rec[name] = v[:, c0] if c1 - c0 == 1 else v[:, c0:c1]
+        return out
+
+
+_INT32 = (-(1 << 31), (1 << 31) - 1)
+
+
+def _split_stamps(stamps_ns: Any) -> tuple[np.ndarray, np.ndarray]:
+    s = np.asarray(stamps_ns)
+    if s.ndim != 1 or not (np.issubdtype(s.dtype, np.integer) or s.size == 0):
+        raise ValueError("stamps must be a 1-D array of integer nanoseconds")
+    s = s.astype(np.int64, copy=False)
+    sec, nsec = np.divmod(s, NS)
+    if sec.size and (sec.min() < _INT32[0] or sec.max() > _INT32[1]):
+        raise ValueError("a stamp's seconds do not fit the int32 of builtin_interfaces/Time")
+    return sec, nsec
+
+
+@cache
+def _batches() -> dict[str, _Batch]:
+    cs = _codecs()
+    n_status = len(STATUS_FIELDS)
+    sec, nsec = ["clock.sec"], ["clock.nanosec"]
+    hs, hn = [STAMP[0]], [STAMP[1]]
+    odom = cs["odom"].pack_paths
+    groups = {
+        "clock": [sec, nsec],
+        "odom": [hs, hn, odom[2:5], odom[5:9], odom[9:12], odom[12:15]],
+        # rotor_state's packer order: zeros, tilt | speed, tilt rate | accel, zeros
+        "rotor_state": [hs, hn, _paths("velocity", 8)[:4], _paths("effort", 8)[:4],
+                        _paths("position", 8)[4:], _paths("velocity", 8)[4:],
+                        _paths("position", 8)[:4] + _paths("effort", 8)[4:]],
+        "tilt_setpoint": [hs, hn, _paths("position", 4), _paths("velocity", 4)],
+        "rotor_cmd": [hs, hn, _paths("velocity", 4), _paths("effort", 4)],
+        "controller_status": [hs, hn, _paths("position", n_status)],
+        "reference": [hs, hn, *([f"points[0].{f}[{i}]" for i in range(4)]
+                                for f in ("positions", "velocities", "accelerations", "effort"))],
+    }  # fmt: skip
+    return {k: _Batch(cs[k], g, cs[k].pack_paths) for k, g in groups.items()}
+
+
+def _encode(kind: str, stamps_ns: Any, out: np.ndarray | None, *values: Any) -> np.ndarray:
+    sec, nsec = _split_stamps(stamps_ns)
+    return _batches()[kind].encode(len(sec), out, sec, nsec, *values)
+
+
+class _BatchEncoders:
+    """``batch.<kind>(stamps_ns, *arrays, out=None)``: the encoder ``<kind>`` of this module for
+    N messages at once (row i of each array is message i's value; ``stamps_ns`` an [N] integer
+    array) as an [N, size] uint8 array, row i = the per-message encoder's bytes."""
+
+    @staticmethod
+    def size(kind: str) -> int:
+        """Bytes of every message of a kind (``clock``, ``odom``, ``rotor_state``,
+        ``tilt_setpoint``, ``rotor_cmd``, ``controller_status``, ``reference``)."""
+        return _codecs()[kind].template.size
+
+    @staticmethod
+    def split_stamps(stamps_ns: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(sec, nanosec) arrays of integer-nanosecond stamps (``split_stamp`` of each)."""
+        return _split_stamps(stamps_ns)
+
+    @staticmethod
+    def clock(stamps_ns: Any, out: np.ndarray | None = None) -> np.ndarray:
+        return _encode("clock", stamps_ns, out)
+
+    @staticmethod
+    def odom(stamps_ns: Any, position: Any, orientation_wxyz: Any, velocity_body: Any,
+             rates_body: Any, out: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """[N, 3], [N, 4] (w, x, y, z), [N, 3], [N, 3]."""
+        return _encode("odom", stamps_ns, out, position, orientation_wxyz, velocity_body,
+                       rates_body)  # fmt: skip
+
+    @staticmethod
+    def rotor_state(stamps_ns: Any, rotor_speed: Any, rotor_accel: Any, tilt: Any,
+                    tilt_rate: Any, out: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """[N, 4] each."""
+        return _encode("rotor_state", stamps_ns, out, rotor_speed, rotor_accel, tilt, tilt_rate,
+                       0.0)  # fmt: skip
+
+    @staticmethod
+    def tilt_setpoint(
+        stamps_ns: Any, alpha: Any, alpha_dot: Any, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """[N, 4] each."""
+        return _encode("tilt_setpoint", stamps_ns, out, alpha, alpha_dot)
+
+    @staticmethod
+    def rotor_cmd(
+        stamps_ns: Any, speed: Any, accel: Any, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """[N, 4] each."""
+        return _encode("rotor_cmd", stamps_ns, out, speed, accel)
+
+    @staticmethod
+    def controller_status(stamps_ns: Any, values: Any, out: np.ndarray | None = None) -> np.ndarray:
+        """[N, len(STATUS_FIELDS)]."""
+        return _encode("controller_status", stamps_ns, out, values)
+
+    @staticmethod
+    def reference(stamps_ns: Any, axes: Any, out: np.ndarray | None = None) -> np.ndarray:
+        """[N, 4 axes (x, y, z, yaw), 4 derivatives]."""
+        a = np.asarray(axes)
+        if a.ndim != 3 or a.shape[1:] != (4, 4):
+            raise ValueError(f"axes must be [N, 4, 4], got {a.shape}")
+        return _encode("reference", stamps_ns, out, a[:, :, 0], a[:, :, 1], a[:, :, 2],
+                       a[:, :, 3])  # fmt: skip
+
+
+batch = _BatchEncoders()
 
 
 # ---- decoders ---------------------------------------------------------------------------

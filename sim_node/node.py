@@ -51,6 +51,33 @@ from tiltrotor_ros.nodes.common import (
 WAITED = (C.ROTOR_CMD, C.TILT_SETPOINT)
 
 
+class Pacing:
+    """Real-time pacing: step k begins no earlier than k dt / factor wall seconds after step 0
+    (factor 0: no pacing). Keeps how late each step began, for the p50/p99 report."""
+
+    def __init__(self, factor: float, dt: float) -> None:
+        self.period = dt / factor if factor > 0 else 0.0
+        self.start = time.monotonic()
+        self.late: list[float] = []
+
+    def wait(self, k: int) -> None:
+        if not self.period:
+            return
+        target = self.start + k * self.period
+        now = time.monotonic()
+        if now < target:
+            time.sleep(target - now)
+            now = time.monotonic()
+        self.late.append(now - target)
+
+    def summary(self) -> dict[str, float] | None:
+        if not self.late:
+            return None
+        late = np.sort(np.array(self.late))
+        pick = lambda q: float(late[min(len(late) - 1, int(q * len(late)))])  # noqa: E731
+        return {"p50_s": pick(0.5), "p99_s": pick(0.99), "max_s": float(late[-1]), "steps": len(late)}
+
+
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("sim_node")
@@ -138,6 +165,7 @@ class SimNode(Node):
         self.get_logger().info(f"flying {self.steps} steps ({total:g} s simulated)")
         status.report("started", steps=self.steps, total=total)
         observe_into(x, obs)
+        pace = Pacing(self.options.real_time_factor, dt)
         self.publish_observation(0, obs)
         for k in range(self.steps):
             stamp = stamp_of_step(k, self.step_ns)
@@ -161,13 +189,14 @@ class SimNode(Node):
             # rotor_state (for the record only) follows.
             if finite and k + 1 < self.steps:
                 observe_into(x, obs)
+                pace.wait(k + 1)
                 self.publish_observation(k + 1, obs)
             self.pub_state.publish(G.rotor_state(stamp, applied))
             if not finite:
                 raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")
             if (k + 1) % per_second == 0 or k + 1 == self.steps:
                 status.report("progress", t=round((k + 1) * dt, 9), total=total)
-        status.report("done", steps=self.steps)
+        status.report("done", steps=self.steps, pacing=pace.summary())
         self.get_logger().info("flight complete")
         return EXIT_OK
 

@@ -64,11 +64,50 @@ def test_raw_typed_and_with_info_callbacks_and_parameter_services(ctx):
     node.destroy_node()
 
 
-def test_unknown_executor_names_the_choices():
+def test_unknown_executor_names_the_choices_and_events_is_not_offered():
+    """rclpy's EventsExecutor left raw subscriptions unserved: it is not a choice."""
     from tiltrotor_ros.nodes.executor import make_executor
 
-    with pytest.raises(ValueError, match="direct, single, events"):
-        make_executor("fast")
+    for kind in ("fast", "events"):
+        with pytest.raises(ValueError, match=r"must be one of direct, single$"):
+            make_executor(kind)
+
+
+def test_a_missing_rclpy_internal_is_named_at_start(ctx, monkeypatch):
+    """An rclpy without the internals the direct executor uses: refused at start, named."""
+    import types
+
+    from tiltrotor_ros.nodes import executor as ex
+
+    monkeypatch.setattr(ex, "_rclpy", types.SimpleNamespace())  # an implementation without WaitSet
+    with pytest.raises(RuntimeError, match=r"lacks .*rclpy_implementation\.WaitSet.*TILTROTOR_EXECUTOR=single"):
+        ex.DirectExecutor(context=ctx)
+
+
+def test_a_raising_callback_names_its_node(ctx):
+    """Whichever executor path runs it, a contract callback that raises names its node."""
+    from msgs_schema import contract as C
+    from msgs_schema import messages as M
+    from tiltrotor_ros.nodes.common import CallbackError, contract_publisher, contract_subscription
+    from tiltrotor_ros.nodes.executor import DirectExecutor
+
+    good, bad = rclpy.create_node("good", context=ctx), rclpy.create_node("broken", context=ctx)
+    ex = DirectExecutor(context=ctx)
+    for n in (good, bad):
+        ex.add_node(n)
+    contract_subscription(bad, C.CLOCK, lambda data: 1 / 0)
+    pub = contract_publisher(good, C.CLOCK)
+    end = time.monotonic() + 20
+    while pub.get_subscription_count() < 1 and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    pub.publish(M.clock(0))
+    with pytest.raises(CallbackError, match=r"^broken: ZeroDivisionError") as info:
+        end = time.monotonic() + 5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+    assert info.value.node == "broken"
+    good.destroy_node()
+    bad.destroy_node()
 
 
 def test_subscriptions_created_or_destroyed_while_spinning(ctx):

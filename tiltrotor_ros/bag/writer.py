@@ -6,16 +6,23 @@ summary. ROS-free: the recorder node and the in-process engine both use it.
 
 Memory stays bounded: messages go to the current chunk (``chunk_size`` bytes) and are flushed
 with it; only per-channel counts and the chunk index grow with the flight.
+
+Two MCAP back ends, one file layout: by default the mcap library's ``Writer`` (message by
+message: the recorder node); with ``fast=True`` our ``fast_writer.BatchMcapWriter``, which
+writes the same bytes for the same messages but also takes many steps of messages at once
+(``write_steps``: framed with numpy, the in-process engine's bags at engine speed).
 """
 
 from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from msgs_schema import contract as C
@@ -23,6 +30,7 @@ from msgs_schema.definitions import TYPE_HASHES
 from msgs_schema.msgdef import schema_text
 
 from .. import __version__
+from .fast_writer import BatchMcapWriter, StepLayout
 
 ROS_DISTRO = "jazzy"
 ROSBAG2_VERSION = 9
@@ -81,6 +89,7 @@ class BagWriter:
     namespace: str = C.DEFAULT_NAMESPACE
     chunk_size: int = 1 << 20
     run_metadata: dict[str, str] = field(default_factory=dict)
+    fast: bool = False  # the batch MCAP back end (same file layout; see write_steps)
     _channels: dict[str, _Channel] = field(default_factory=dict)
     _first: int | None = None
     _last: int = 0
@@ -88,7 +97,8 @@ class BagWriter:
 
     @classmethod
     def create(cls, path: str | Path, namespace: str = C.DEFAULT_NAMESPACE, overwrite: bool = False,
-               chunk_size: int = 1 << 20, run_metadata: dict[str, str] | None = None) -> BagWriter:  # fmt: skip
+               chunk_size: int = 1 << 20, run_metadata: dict[str, str] | None = None,
+               fast: bool = False) -> BagWriter:  # fmt: skip
         p = Path(path)
         if p.exists() and any(p.iterdir()) and not overwrite:
             raise BagExistsError(
@@ -102,6 +112,7 @@ class BagWriter:
             namespace=namespace,
             chunk_size=chunk_size,
             run_metadata=dict(run_metadata or {}),
+            fast=fast,
         )
         w._open()
         return w
@@ -112,9 +123,13 @@ class BagWriter:
 
     def _open(self) -> None:
         self._stream = open(self.mcap_path, "wb")  # noqa: SIM115 - closed in close()
-        self._writer = Writer(
-            self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD
-        )
+        self._writer: Writer | BatchMcapWriter
+        if self.fast:
+            self._writer = BatchMcapWriter(self._stream, chunk_size=self.chunk_size)
+        else:
+            self._writer = Writer(
+                self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD
+            )
         self._writer.start(profile="ros2", library=f"tiltrotor_ros {__version__} (mcap-python)")
         schemas: dict[str, int] = {}
         for t in C.TOPICS:
@@ -143,6 +158,47 @@ class BagWriter:
         if self._first is None:
             self._first = stamp_ns
         self._last = max(self._last, stamp_ns)
+
+    def write_steps(self, topics: Sequence[str], sizes: Sequence[int], stamps: np.ndarray,
+                    fill: Callable[[int, int, list[np.ndarray]], None],
+                    block_bytes: int = 8 << 20) -> None:  # fmt: skip
+        """Many steps at once: step i carries one message on each of ``topics``, in that order,
+        all stamped ``stamps[i]`` (as ``write(topic, stamps[i], data)`` in that order, step by
+        step). Every message on ``topics[k]`` is ``sizes[k]`` bytes; ``fill(lo, hi, payloads)``
+        writes the messages of steps lo..hi-1 into ``payloads[k]`` ([hi - lo, sizes[k]] uint8
+        views, e.g. through the batch encoders ``msgs_schema.messages.batch``). Steps go through in
+        blocks of about ``block_bytes``; with the default back end message by message."""
+        stamps = np.asarray(stamps, dtype=np.int64)
+        n = len(stamps)
+        if n == 0:
+            return
+        if stamps.min() < 0:
+            raise ValueError("stamps must be non-negative nanoseconds")
+        if len(set(topics)) != len(topics):
+            raise ValueError("each topic at most once per step")
+        chans = [self._channels[t] for t in topics]
+        layout = StepLayout([c.id for c in chans], sizes)
+        block = max(1, block_bytes // layout.step_bytes)
+        for lo in range(0, n, block):
+            hi = min(n, lo + block)
+            st = stamps[lo:hi]
+            first = [c.count for c in chans]
+            buf, payloads = layout.frame(st, first)
+            fill(lo, hi, payloads)
+            if isinstance(self._writer, BatchMcapWriter):
+                self._writer.add_records(buf, *layout.index(st))
+                for c in chans:
+                    c.count += hi - lo
+            else:
+                add = self._writer.add_message
+                for i, stamp in enumerate(st.tolist()):
+                    for c, p in zip(chans, payloads, strict=True):
+                        add(c.id, log_time=stamp, data=p[i].tobytes(), publish_time=stamp,
+                            sequence=c.count)  # fmt: skip
+                        c.count += 1
+            if self._first is None:
+                self._first = int(st[0])
+            self._last = max(self._last, int(st.max()))
 
     def count(self, topic: str) -> int:
         return self._channels[topic].count

@@ -18,7 +18,7 @@ from ..config import RunConfig
 from ..core import fields
 from ..core.fields import Leaf, declared
 
-EXECUTORS = ("direct", "single", "events")  # TILTROTOR_EXECUTOR; see nodes/executor.py
+EXECUTORS = ("direct", "single")  # TILTROTOR_EXECUTOR; see nodes/executor.py
 PIPELINED_LOOKAHEAD_STEPS = 50  # what ``tiltrotor fly`` uses (50 ms of simulated time ahead)
 PIPELINED_BATCH_S = 0.005  # ... and how often the time-only nodes and the recorder wake
 PIPELINED_NICENESS = 5
@@ -37,6 +37,9 @@ class PlantOptions:
     startup_timeout_s: float = declared(
         60.0, "wall time to wait for the peers to appear", unit="s", gt=0.0
     )
+    real_time_factor: float = declared(0.0, "pace the steps to this multiple of the wall clock (1: real "
+                                       "time, for live viewing and hardware in the loop; 0: as fast as "
+                                       "possible)", ge=0.0, le=1000.0)  # fmt: skip
 
     def __post_init__(self) -> None:
         fields.validate(self)

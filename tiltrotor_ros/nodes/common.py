@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -25,6 +26,14 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_WATCHDOG = 3
 EXIT_BAD_INPUT = 2
+
+
+class CallbackError(RuntimeError):
+    """A subscription callback raised: ``node`` names its node, the cause is chained."""
+
+    def __init__(self, node: str, exc: BaseException) -> None:
+        super().__init__(f"{node}: {type(exc).__name__}: {exc}")
+        self.node = node
 
 
 class NodeFailure(RuntimeError):
@@ -85,14 +94,14 @@ def ros_env_defaults() -> None:
 
 
 def make_executor(kind: str | None = None) -> Any:
-    """The executor the nodes spin (``TILTROTOR_EXECUTOR``: direct (default), single, events);
-    see ``executor.py``."""
-    from .executor import make_executor as _make
-
+    """The executor the nodes spin (``TILTROTOR_EXECUTOR``: direct (default) or single); see
+    ``executor.py``."""
     kind = kind or os.environ.get("TILTROTOR_EXECUTOR", "direct")
     try:
+        from .executor import make_executor as _make
+
         return _make(kind)
-    except (ValueError, ImportError) as exc:
+    except (ValueError, ImportError, RuntimeError) as exc:
         raise NodeFailure(f"TILTROTOR_EXECUTOR: {exc}", EXIT_BAD_INPUT) from None
 
 
@@ -102,6 +111,19 @@ def run_node(
     args: list[str] | None = None,
 ) -> int:
     """The canonical rclpy main: init, build, spin, clean shutdown on SIGINT; exit codes."""
+    return run_nodes({"": factory}, None if spin is None else (lambda nodes: spin(nodes[0])), args)
+
+
+def run_nodes(
+    factories: dict[str, Callable[[], Node]] | Callable[[], dict[str, Callable[[], Node]]],
+    spin: Callable[[list[Node]], int] | None = None,
+    args: list[str] | None = None,
+    profile_name: str | None = None,
+) -> int:
+    """``run_node`` for one or several nodes in this process on one executor (a container):
+    built in order, closed in reverse order (so a recorder built first finalizes last). A
+    failure names its node; exit codes as ``run_node``'s. ``factories`` may be a function that
+    gives them once rclpy is up (to read a parameter first)."""
     status.die_with_parent()
     ros_env_defaults()
     try:
@@ -112,30 +134,38 @@ def run_node(
             f"[ERROR] cannot start: {type(exc).__name__}: {msg[:400]}", file=sys.stderr, flush=True
         )
         return EXIT_BAD_INPUT
-    node = None
+    nodes: list[Node] = []
     code = EXIT_OK
     try:
-        try:
-            node = factory()
-        except (ValueError, TypeError) as exc:  # a parameter value the core refuses
-            raise NodeFailure(f"bad parameters: {exc}", EXIT_BAD_INPUT) from None
+        for name, factory in (factories() if callable(factories) else factories).items():
+            try:
+                nodes.append(factory())
+            except (ValueError, TypeError) as exc:  # a parameter value the core refuses
+                raise NodeFailure(f"bad parameters{f' of {name}' if name else ''}: {exc}", EXIT_BAD_INPUT) from None
         executor = make_executor()
-        executor.add_node(node)
-        code = _profiled(lambda: spin(node) if spin else (executor.spin() or EXIT_OK), node)
+        for node in nodes:
+            executor.add_node(node)
+        name = profile_name or nodes[0].get_name()
+        code = _profiled(lambda: spin(nodes) if spin else (executor.spin() or EXIT_OK), name)
     except NodeFailure as exc:
-        if node is not None:
-            node.get_logger().error(str(exc))
+        who = next((n for n in nodes if n.get_name() == getattr(exc, "node", None)), nodes[-1] if nodes else None)
+        if who is not None:
+            who.get_logger().error(str(exc))
         else:
             print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
         code = exc.code
+    except CallbackError as exc:
+        print(f"[ERROR] {exc.node} failed: {exc}", file=sys.stderr, flush=True)
+        code = EXIT_FAILURE
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             close = getattr(node, "close", None)
             if close:
                 close()
-            node.destroy_node()
+            with contextlib.suppress(Exception):  # already destroyed by the spin
+                node.destroy_node()
         rclpy.try_shutdown()
         # CPU time and peak memory, for the orchestrator's FlightResult.processes
         status.report("resources", **resources.usage())
@@ -207,7 +237,7 @@ def lookahead_from(p: dict[str, Any]) -> Lookahead:
         raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
 
 
-def _profiled(body: Callable[[], int], node: Node) -> int:
+def _profiled(body: Callable[[], int], name: str) -> int:
     """Run ``body``; with ``TILTROTOR_PROFILE=DIR`` under cProfile, stats to ``DIR/<node>.prof``
     (a developer's view of where a node's time goes: ``python -m pstats DIR/controller.prof``)."""
     out = os.environ.get("TILTROTOR_PROFILE")
@@ -220,7 +250,7 @@ def _profiled(body: Callable[[], int], node: Node) -> int:
         return prof.runcall(body)
     finally:
         os.makedirs(out, exist_ok=True)
-        prof.dump_stats(os.path.join(out, f"{node.get_name()}.prof"))
+        prof.dump_stats(os.path.join(out, f"{name}.prof"))
 
 
 def msg_type(name: str) -> Any:
@@ -238,9 +268,24 @@ def contract_publisher(node: Node, topic: str) -> Any:
 
 
 def contract_subscription(node: Node, topic: str, callback: Callable[[bytes], None]) -> Any:
-    """A raw (serialized) subscription to a contract topic."""
+    """A raw (serialized) subscription to a contract topic. A failure in ``callback`` names the
+    node (``CallbackError``; a ``NodeFailure`` keeps its exit code and learns its node): a
+    container hosts several, and whichever executor path ran the callback, the user is told."""
     t = TOPIC_BY_NAME[topic]
-    return node.create_subscription(msg_type(t.type), topic, callback, qos_profile(t.qos), raw=True)
+    name = node.get_name()
+
+    def guarded(data: bytes) -> None:
+        try:
+            callback(data)
+        except NodeFailure as exc:
+            exc.node = name  # type: ignore[attr-defined]
+            raise
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as exc:
+            raise CallbackError(name, exc) from exc
+
+    return node.create_subscription(msg_type(t.type), topic, guarded, qos_profile(t.qos), raw=True)
 
 
 def wait_acked(publishers: list[Any], seconds: float = 3.0) -> None:

@@ -16,9 +16,14 @@ subscriptions:
   subscription turns out destroyed (one created later waits at most that period; its messages
   queue meanwhile).
 
-Selectable: ``TILTROTOR_EXECUTOR=direct`` (default), ``single`` (rclpy's SingleThreadedExecutor)
-or ``events`` (rclpy's experimental EventsExecutor; here it left raw subscriptions unserved).
-Callbacks are the same functions in every case, so results do not depend on the choice.
+Selectable: ``TILTROTOR_EXECUTOR=direct`` (default) or ``single`` (rclpy's
+SingleThreadedExecutor). (rclpy's experimental EventsExecutor left raw subscriptions unserved
+here, so it is not offered.) Callbacks are the same functions in every case, so results do not
+depend on the choice.
+
+The DirectExecutor uses rclpy internals (``RCLPY_INTERNALS``), tested with rclpy 7.1 (Jazzy);
+pyproject.toml pins that range, and ``check_internals`` refuses to start, naming what is
+missing, on an rclpy without them (``TILTROTOR_EXECUTOR=single`` still works there).
 """
 
 from __future__ import annotations
@@ -34,14 +39,56 @@ from rclpy.subscription import Subscription
 from ..graph.parameters import EXECUTORS
 
 MAX_TAKES_PER_WAKE = 64  # per subscription, so one busy topic cannot starve the others
+TESTED_RCLPY = "7.1"
+# What DirectExecutor reaches into (checked by check_internals before it starts; a
+# subscription's private _callback_type when it is first served).
+RCLPY_INTERNALS = (
+    "rclpy_implementation.WaitSet", "Executor._context", "Executor._guard", "Executor._sigint_gc",
+    "Executor._is_shutdown", "Context.handle", "Subscription._callback_type",
+)  # fmt: skip
+
+
+def check_internals(executor: Any) -> None:
+    """Raise RuntimeError naming every rclpy internal the DirectExecutor needs and lacks."""
+    import rclpy
+
+    missing = [f"Executor.{a}" for a in ("_context", "_guard", "_sigint_gc", "_is_shutdown")
+               if not hasattr(executor, a)]  # fmt: skip
+    if hasattr(executor, "_context") and not hasattr(executor._context, "handle"):
+        missing.append("Context.handle")
+    if not hasattr(_rclpy, "WaitSet"):
+        missing.append("rclpy_implementation.WaitSet")
+    if not hasattr(getattr(Subscription, "CallbackType", None), "WithMessageInfo"):
+        missing.append("Subscription.CallbackType.WithMessageInfo")
+    if missing:
+        raise RuntimeError(
+            f"rclpy {getattr(rclpy, '__version__', '?')} lacks what the direct executor uses "
+            f"({', '.join(missing)}); it was tested with rclpy {TESTED_RCLPY}: use "
+            "TILTROTOR_EXECUTOR=single (fly --executor single)"
+        )
+
+
+def _callback_type(s: Any) -> Any:
+    try:
+        return s._callback_type
+    except AttributeError:
+        raise RuntimeError(
+            f"this rclpy's Subscription has no _callback_type (the direct executor was tested with "
+            f"rclpy {TESTED_RCLPY}): use TILTROTOR_EXECUTOR=single"
+        ) from None
 
 
 class DirectExecutor(SingleThreadedExecutor):
     SERVICE_PERIOD_S = 0.1
     drains = True  # each spin_once takes what is queued, up to MAX_TAKES_PER_WAKE per subscription
 
-    def __init__(self, *, context: Any = None) -> None:
+    def __init__(self, *, context: Any = None, takes: int = MAX_TAKES_PER_WAKE) -> None:
+        """``takes``: messages taken per ready subscription and wake-up; 1 suits a lockstep
+        (the wait set is level-triggered: what stays queued makes the next wait return at once,
+        and no take comes back empty), more suits a node that wakes for batches."""
         super().__init__(context=context)
+        check_internals(self)
+        self.takes = takes
         self._key: tuple[int, ...] | None = None
         self._wait_set: Any = None
         self._subs: list[tuple[Any, Any, bool, Any, bool]] = []
@@ -65,7 +112,7 @@ class DirectExecutor(SingleThreadedExecutor):
                 s.msg_type,
                 s.raw,
                 s.callback,
-                s._callback_type is Subscription.CallbackType.WithMessageInfo,
+                _callback_type(s) is Subscription.CallbackType.WithMessageInfo,
             )
             for s in subs
         ]
@@ -102,7 +149,7 @@ class DirectExecutor(SingleThreadedExecutor):
             raise ExternalShutdownException()
         for pointer in ws.get_ready_entities("subscription"):
             handle, msg_type, raw, callback, with_info = self._by_pointer[pointer]
-            for _ in range(MAX_TAKES_PER_WAKE):
+            for _ in range(self.takes):
                 got = handle.take_message(msg_type, raw)
                 if got is None:
                     break
@@ -116,10 +163,6 @@ def make_executor(kind: str) -> Any:
     """An executor by name (one of ``EXECUTORS``)."""
     if kind not in EXECUTORS:
         raise ValueError(f"executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor()
     if kind == "single":
         return SingleThreadedExecutor()
     return DirectExecutor()

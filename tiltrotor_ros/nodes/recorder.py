@@ -61,6 +61,7 @@ class Recorder(Node):
             return
         self.bag.write(topic, stamp, bytes(data))
         self.last_message = time.monotonic()
+        self.watch.seen = True  # a flight is on: every message follows the plant's odom
 
     def done(self) -> bool:
         """The plant has gone away and everything it caused has arrived."""

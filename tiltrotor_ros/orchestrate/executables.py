@@ -15,6 +15,7 @@ EXECUTABLES = {
     "reference_generator": "tiltrotor_ros.nodes.reference_generator",
     "controller": "tiltrotor_ros.nodes.controller",
     "recorder": "tiltrotor_ros.nodes.recorder",
+    "container": "tiltrotor_ros.composition.container",
 }
 
 

@@ -28,9 +28,11 @@ from .domains import DomainLease
 from .executables import ament_prefix_path, command
 from .supervisor import Child, Supervisor, describe
 
+LAYOUTS = ("process", "container")  # a process per node, or all five in one (composition)
 START_ORDER = ("recorder", "controller", "gait_scheduler", "reference_generator", "sim_node")
 # The plant first; then its peers together; the recorder last, so it keeps all they sent.
 STOP_ORDER = (("sim_node",), ("gait_scheduler", "reference_generator", "controller"), ("recorder",))
+CONTAINER = "container"
 EXIT_INTERRUPTED = 130
 RECORDER_STALL_S = 15.0  # the recorder is given up on after this long without writing
 PLANT_GONE_S = 0.3  # the recorder finalizes this long after the plant's publishers are gone
@@ -61,6 +63,10 @@ class FlightResult:
     # Per node: {"cpu_s", "peak_rss_mb"} as the process reported at exit (None: it could not).
     processes: dict[str, dict[str, float] | None] = field(default_factory=dict)
     compile_time_s: float = 0.0  # compiling the core's kernels before the nodes started
+    layout: str = "process"
+    # With real-time pacing: how late the plant's steps were against the wall clock [s]
+    # ({"p50_s", "p99_s", "max_s", "steps"}), as it reported at the end.
+    pacing: dict[str, float] | None = None
 
     def summary(self) -> dict[str, Any]:
         ev = self.evaluation
@@ -79,6 +85,8 @@ class FlightResult:
             "logs": self.logs,
             "processes": self.processes,
             "compile_time_s": self.compile_time_s,
+            "layout": self.layout,
+            "pacing": self.pacing,
             "evaluation": ev,
         }
 
@@ -177,6 +185,8 @@ def fly(
     lookahead: bool = True,
     executor: str | None = None,
     notify: Callable[[str], None] | None = None,
+    layout: str = "process",
+    real_time: float = 0.0,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
@@ -184,10 +194,17 @@ def fly(
     (the domain and how to attach to it); ``on_started`` the node processes by name.
     ``lookahead``: pipeline the time-only nodes and batch them and the recorder off the critical
     path (``from_run_config``); ``executor``: the nodes' executor (``EXECUTORS``; default: the
-    environment's ``TILTROTOR_EXECUTOR`` or direct). Neither changes the numbers.
+    environment's ``TILTROTOR_EXECUTOR`` or direct). Neither changes the numbers. ``layout``:
+    ``process`` (a process per node, the default: one node's crash cannot take the others down)
+    or ``container`` (all five in one process, ``composition.container``: faster, the same
+    bag). ``real_time`` > 0 paces the plant to that multiple of the wall clock (1.0: real time).
     Raises FlightError for problems before any node starts (bag in the way, no free domain)."""
     if executor is not None and executor not in EXECUTORS:
         raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
+    if layout not in LAYOUTS:
+        raise FlightError(f"layout {layout!r}: must be one of {', '.join(LAYOUTS)}")
+    if not (0.0 <= real_time < 1e3):
+        raise FlightError(f"real-time factor {real_time!r}: must be >= 0 (0: as fast as possible)")
     from ..engine import warm_up
 
     bag = Path(bag).resolve()
@@ -204,11 +221,16 @@ def fly(
     node_params["recorder"]["run_config"] = json.dumps(config_record(cfg, engine="ros"))
     node_params["recorder"]["plant_gone_s"] = PLANT_GONE_S
     node_params["sim_node"]["watchdog_timeout_s"] = float(watchdog_s)
+    node_params["sim_node"]["real_time_factor"] = float(real_time)
+    if layout == CONTAINER:
+        node_params[CONTAINER] = {"nodes": ",".join(START_ORDER)}
+    children = (CONTAINER,) if layout == CONTAINER else START_ORDER
+    plant_host = CONTAINER if layout == CONTAINER else "sim_node"
     sim: dict[str, Any] = {"t": 0.0, "started": None, "ended": None}
     total = cfg.steps * cfg.dt_ns / 1e9
 
     def on_report(child: Child, rep: dict[str, Any]) -> None:
-        if child.name != "sim_node":
+        if child.name != plant_host:
             return
         if rep["kind"] == "started":
             sim["started"] = time.monotonic()
@@ -218,6 +240,7 @@ def fly(
                 progress(sim["t"], total)
         elif rep["kind"] == "done":
             sim["ended"] = time.monotonic()
+            sim["pacing"] = rep.get("pacing")
 
     env = child_env(lease.id)
     if executor is not None:
@@ -229,17 +252,20 @@ def fly(
             params_file.write_text(params_yaml(node_params, namespace))
             if notify:
                 notify(attach_hint(lease.id, namespace, logdir))
-            for name in START_ORDER:
+            for name in children:
                 argv = [*command(name), "--ros-args", "-r", f"__ns:={namespace}", "--params-file",
                         str(params_file)]  # fmt: skip
                 sup.start(name, argv)
             if on_started:
                 on_started({n: c.proc for n, c in sup.children.items()})
-            failure = _follow(sup, interrupts)
-            codes = sup.stop(STOP_ORDER[:2])  # the peers first, while the recorder still acks
-            if not failure:
-                _wait_for_recorder(sup, bag)
-            codes.update(sup.stop(STOP_ORDER[2:]))
+            failure = _follow(sup, interrupts, plant_host)
+            if layout == CONTAINER:  # it finishes its recorder itself
+                codes = sup.stop([[CONTAINER]])
+            else:
+                codes = sup.stop(STOP_ORDER[:2])  # the peers first, while the recorder still acks
+                if not failure:
+                    _wait_for_recorder(sup, bag)
+                codes.update(sup.stop(STOP_ORDER[2:]))
             sim["ended"] = sim["ended"] or time.monotonic()
             if not failure:
                 failure = "; ".join(f"{n} {describe(c)}: {sup.children[n].last_problem()}"
@@ -256,6 +282,7 @@ def fly(
         status=status, bag=str(bag), domain_id=lease.id, exit_codes=codes, steps=0,
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
         message=failure, logs=str(logdir), processes=processes, compile_time_s=compile_s,
+        layout=layout, pacing=sim.get("pacing"),
     )  # fmt: skip
     _finish_bag(result, bag, cfg, params_file, evaluate_bag)
     return result
@@ -270,18 +297,18 @@ def attach_hint(domain: int, namespace: str, logdir: Path) -> str:
             f"logs in {logdir}")  # fmt: skip
 
 
-def _follow(sup: Supervisor, interrupts: _Interrupts) -> str:
+def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
     """Until the plant ends the flight: '' when it ended well, else what went wrong."""
-    plant = sup.children["sim_node"]
+    plant = sup.children[plant_host]
     while True:
         if interrupts.flag:
             return "interrupted"
         code = plant.returncode
         if code is not None:
-            return "" if code == 0 else f"sim_node failed ({describe(code)}): {plant.last_problem()}"
+            return "" if code == 0 else f"{plant_host} failed ({describe(code)}): {plant.last_problem()}"
         # The recorder may finish by itself (exit 0) once the plant is gone.
         for c in sup.ended():
-            if c.name != "sim_node" and not (c.name == "recorder" and c.returncode == 0):
+            if c.name != plant_host and not (c.name == "recorder" and c.returncode == 0):
                 return f"{c.name} died ({c.describe_exit()}): {c.last_problem()}"
         time.sleep(0.05)
 

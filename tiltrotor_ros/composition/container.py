@@ -1,0 +1,95 @@
+"""The container (``ros2 run tiltrotor_ros container``, ``tiltrotor fly --layout container``):
+the graph's nodes, the same rclpy ``Node`` classes with their own names, parameters, topics and
+QoS, in one process on one executor.
+
+Every topic stays a DDS topic, visible to ``ros2 topic echo/hz`` and to an outside recorder, so
+the bag is the same as the process layout's; the middleware just delivers inside the process.
+Which nodes: the ``nodes`` parameter of the node ``container`` (default all five). With the
+plant inside, the container runs its flight, then waits for the recorder (inside too) to finish
+and exits; without it, it serves until SIGINT. A failure in one node's callback names that node,
+finalizes the bag and exits non-zero. Pick the process layout when one node's crash must not take
+the others down (it is ``fly``'s default); pick the container for speed.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable
+
+import rclpy
+from rclpy.node import Node
+
+from sim_node.node import SimNode
+
+from ..nodes.common import EXIT_BAD_INPUT, EXIT_OK, NodeFailure, run_nodes
+from ..nodes.controller import Controller
+from ..nodes.gait_scheduler import GaitScheduler
+from ..nodes.recorder import Recorder
+from ..nodes.reference_generator import ReferenceGenerator
+
+# Built in this order (the recorder first, so it is closed, and finalizes its bag, last).
+NODE_CLASSES: dict[str, Callable[[], Node]] = {
+    "recorder": Recorder,
+    "controller": Controller,
+    "gait_scheduler": GaitScheduler,
+    "reference_generator": ReferenceGenerator,
+    "sim_node": SimNode,
+}
+ALL = ",".join(NODE_CLASSES)
+
+
+class Host(Node):
+    """The container's own node (``container``): its parameter ``nodes`` names what it hosts."""
+
+    def __init__(self) -> None:
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        super().__init__("container")
+        self.declare_parameter("nodes", ALL, ParameterDescriptor(
+            description=f"comma-separated nodes to host (of: {ALL})", read_only=True))  # fmt: skip
+        names = [n.strip() for n in str(self.get_parameter("nodes").value).split(",") if n.strip()]
+        unknown = [n for n in names if n not in NODE_CLASSES]
+        if unknown or not names:
+            raise NodeFailure(f"parameter nodes: unknown {', '.join(unknown) or '(none)'}; choose from {ALL}",
+                              EXIT_BAD_INPUT)  # fmt: skip
+        self.hosted = [n for n in NODE_CLASSES if n in names]
+
+
+def factories() -> dict[str, Callable[[], Node]]:
+    """The host first (closed last), then its nodes in ``NODE_CLASSES`` order."""
+    host = Host()
+    return {"container": lambda: host, **{n: NODE_CLASSES[n] for n in host.hosted}}
+
+
+def spin(nodes: list[Node]) -> int:
+    """The plant's flight (its waits spin the shared executor), then the recorder's finish."""
+
+    def on_term(signum, frame):  # SIGTERM finalizes like SIGINT
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+    by_name = {n.get_name(): n for n in nodes}
+    executor = nodes[0].executor
+    plant, recorder = by_name.get("sim_node"), by_name.get("recorder")
+    code = EXIT_OK
+    if plant is not None:
+        code = plant.fly()
+        plant.close()
+        executor.remove_node(plant)
+        plant.destroy_node()  # the plant is gone: the others notice, as across processes
+        nodes.remove(plant)
+    while rclpy.ok():
+        if recorder is not None and recorder.done():
+            break
+        if recorder is None and plant is not None:
+            break
+        executor.spin_once(timeout_sec=0.1)
+    return code
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_nodes(factories, spin, args, profile_name="container")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
