@@ -3,7 +3,9 @@
 #   ./dev.sh fly    set up and fly the default mission through the ROS 2 graph, record, evaluate
 #   ./dev.sh test   set up and run ruff, the import layers and the test suite (what CI runs)
 #   ./dev.sh lint   ruff check + format check
-#   ./dev.sh bench  set up (with RotorPy) and print the performance figures (bench/*.py)
+#   ./dev.sh bench  set up (with RotorPy) and print the main performance figures: engine vs RotorPy,
+#                   the grid, both graph layouts, bags at engine speed (bench/*.py)
+#   ./dev.sh bench NAME [ARGS]  one benchmark, bench/NAME.py, with its own arguments
 set -euo pipefail
 cd "$(dirname "$0")"
 VENV=${TILTROTOR_VENV:-.venv}
@@ -17,6 +19,11 @@ setup() {
     # Non-editable on purpose: the ROS data files (ament index marker, lib/<pkg>/ executables)
     # are installed only by a regular install.
     "$VENV/bin/python" -m pip install -q --disable-pip-version-check ".[$1]"
+}
+
+usage() {
+    # The comment block at the top of this file, without its leading "# ".
+    sed -n '2,/^[^#]/{/^#/s/^# \{0,1\}//p}' "$0"
 }
 
 task=${1:-help}
@@ -34,10 +41,21 @@ case "$task" in
         "$VENV/bin/python" -m pytest "$@"
         ;;
     bench)
+        if [ $# -gt 0 ]; then
+            case "$1" in
+                sweep) setup "ros,bench,sweep" ;;
+                codec) setup "ros,bench,test" ;;
+                *) setup "ros,bench" ;;
+            esac
+            b=$1
+            shift
+            [ -f "bench/$b.py" ] || { echo "dev.sh: no benchmark bench/$b.py" >&2; exit 2; }
+            exec "$VENV/bin/python" "bench/$b.py" "$@"
+        fi
         setup "ros,bench"
-        for b in engine_vs_rotorpy grid_wall graph_rtf; do
+        for b in engine_vs_rotorpy grid_wall graph_rtf bag_write; do
             echo "== bench/$b.py"
-            "$VENV/bin/python" "bench/$b.py" "$@"
+            "$VENV/bin/python" "bench/$b.py"
         done
         ;;
     lint)
@@ -45,8 +63,12 @@ case "$task" in
         "$VENV/bin/python" -m ruff check .
         "$VENV/bin/python" -m ruff format --check .
         ;;
+    help | -h | --help)
+        usage
+        ;;
     *)
-        sed -n '2,7p' "$0"
-        [ "$task" = help ] || exit 2
+        echo "dev.sh: unknown task '$task'" >&2
+        usage >&2
+        exit 2
         ;;
 esac

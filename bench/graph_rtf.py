@@ -1,16 +1,20 @@
 """Benchmark: the node graph's real-time factor with recording on, beside its baselines.
 
     python bench/graph_rtf.py [--duration 10] [--short 3] [--gait trot] [--reference line]
+                              [--layout process|container|both] [--real-time 1] [--markers 25]
 
 In one run: a flight of ``--duration`` simulated seconds through the five processes (plant, gait
-scheduler, reference generator, controller, recorder; lockstep, 1 kHz, nothing dropped), a
-shorter one of ``--short`` seconds, and this machine's lockstep ceiling (``lockstep_ceiling.py``:
-two processes, same middleware, QoS and executor). Prints the real-time factor, steps per
-second and their ratio to the ceiling; per process the CPU time, the CPU per simulated step
-(from the difference of the two flights, so start-up cancels) and the peak resident memory of
-both flights (the growth with flight length); the bag size per simulated second; and the bound
-that CPU alone puts on the graph (cores / CPU per step: the rate with every core busy all the
-time) beside the ceiling. Each process reports its own rusage at exit. Figures, not a test.
+scheduler, reference generator, controller, recorder; lockstep, 1 kHz, nothing dropped), a shorter
+one of ``--short`` seconds, and this machine's lockstep ceiling (``lockstep_ceiling.py``: two
+processes, same middleware, QoS and executor). Prints the real-time factor, steps per second and
+their ratio to the ceiling; per process the CPU time, the CPU per simulated step (from the
+difference of the two flights, so start-up cancels) and the peak resident memory of both flights
+(the growth with flight length); the bag size per simulated second; and the bound that CPU alone
+puts on the graph (cores / CPU per step: the rate with every core busy all the time) beside the
+ceiling. Each process reports its own rusage at exit. ``--layout`` picks the layout: ``process`` (a
+process per node), ``container`` (the five nodes in one process, one row) or ``both`` (the default:
+both, side by side, against the same ceiling); ``--real-time F`` paces the plant to F times the wall
+clock and prints how late its steps began (p50, p99, max). Figures, not a test.
 """
 
 from __future__ import annotations
@@ -24,45 +28,32 @@ from pathlib import Path
 
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.orchestrate import fly
+from tiltrotor_ros.orchestrate.flight import LAYOUTS
 
 
-def flight(args: argparse.Namespace, duration: float) -> tuple[object, int]:
+def flight(args: argparse.Namespace, layout: str, duration: float) -> tuple[object, int]:
     cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=duration)
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench"
-        r = fly(cfg, bag, evaluate_bag=True, lookahead=not args.no_lookahead)
+        r = fly(
+            cfg,
+            bag,
+            evaluate_bag=True,
+            lookahead=not args.no_lookahead,
+            layout=layout,
+            real_time=args.real_time,
+            markers_hz=args.markers,
+        )
         size = sum(f.stat().st_size for f in bag.iterdir()) if bag.is_dir() else 0
     if r.status != "ok":
-        raise SystemExit(f"flight of {duration:g} s {r.status}: {r.message}")
+        raise SystemExit(f"{layout} flight of {duration:g} s {r.status}: {r.message}")
     return r, size
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    ap.add_argument("--duration", type=float, default=10.0)
-    ap.add_argument(
-        "--short", type=float, default=3.0, help="the second, shorter flight [s] (0: skip)"
-    )
-    ap.add_argument("--gait", default="trot")
-    ap.add_argument("--reference", default="line")
-    ap.add_argument("--ceiling-seconds", type=float, default=5.0)
-    ap.add_argument(
-        "--no-pipeline", "--no-lookahead", dest="no_lookahead", action="store_true",
-        help="no lookahead, batching or niceness (what `fly --no-pipeline` does)",
-    )  # fmt: skip
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args()
-    if not 0 <= args.short < args.duration:
-        ap.error("need 0 <= --short < --duration")
-
-    long, size = flight(args, args.duration)
-    short = flight(args, args.short)[0] if args.short > 0 else None
-    sys.path.insert(0, str(Path(__file__).parent))
-    from lockstep_ceiling import ceiling
-
-    ceil = ceiling(args.ceiling_seconds)
+def measure(args: argparse.Namespace, layout: str, ceil: float) -> dict:
+    """One layout's figures: a long and a short flight, CPU and memory per process."""
+    long, size = flight(args, layout, args.duration)
+    short = flight(args, layout, args.short)[0] if args.short > 0 else None
     rate = long.steps / long.wall_time_s
     procs = {}
     for name, res in long.processes.items():
@@ -81,7 +72,8 @@ def main() -> int:
     cores = (
         len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     )
-    out = {
+    return {
+        "layout": layout,
         "duration_s": args.duration,
         "steps": long.steps,
         "wall_time_s": round(long.wall_time_s, 3),
@@ -93,25 +85,69 @@ def main() -> int:
         # Even with every core busy all the time the graph could not step faster than this:
         "cpu_bound_steps_per_s": round(cores * 1e6 / total) if total else None,
         "cpu_bound_over_ceiling": round(cores * 1e6 / total / ceil, 3) if total else None,
+        "peak_rss_mb_all_processes": round(sum(p["peak_rss_mb"] or 0 for p in procs.values()), 1),
         "cores": cores,
         "bag_bytes_per_sim_s": round(size / args.duration),
         "executor": os.environ.get("TILTROTOR_EXECUTOR", "direct"),
         "pipeline": not args.no_lookahead,
+        "real_time_factor": args.real_time,
+        "markers_hz": args.markers,
+        "pacing_late_ms": {
+            k[:-2]: round(v * 1e3, 3) for k, v in long.pacing.items() if k.endswith("_s")
+        }
+        if long.pacing
+        else None,
         "short_flight_s": args.short,
         "processes": procs,
     }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument(
+        "--short", type=float, default=3.0, help="the second, shorter flight [s] (0: skip)"
+    )
+    ap.add_argument("--gait", default="trot")
+    ap.add_argument("--reference", default="line")
+    ap.add_argument("--ceiling-seconds", type=float, default=5.0)
+    ap.add_argument(
+        "--no-pipeline", "--no-lookahead", dest="no_lookahead", action="store_true",
+        help="no lookahead, batching or niceness (what `fly --no-pipeline` does)",
+    )  # fmt: skip
+    ap.add_argument("--layout", choices=(*LAYOUTS, "both"), default="both",
+                    help="which layout to fly (both: side by side, the default)")  # fmt: skip
+    ap.add_argument("--real-time", type=float, default=0.0, metavar="FACTOR",
+                    help="pace the plant to FACTOR x the wall clock (0: as fast as it goes)")  # fmt: skip
+    ap.add_argument("--markers", type=float, default=0.0, metavar="HZ",
+                    help="record the vehicle's 3D markers at HZ (0: off)")  # fmt: skip
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    if not 0 <= args.short < args.duration:
+        ap.error("need 0 <= --short < --duration")
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from lockstep_ceiling import ceiling
+
+    ceil = ceiling(args.ceiling_seconds)
+    layouts = LAYOUTS if args.layout == "both" else (args.layout,)
+    results = [measure(args, layout, ceil) for layout in layouts]
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(results[0] if len(results) == 1 else results))
         return 0
-    for k, v in out.items():
-        if k != "processes":
-            print(f"{k:36s} {v}")
-    print(f"\n{'process':20s} {'cpu s':>7s} {'us/step':>8s} {'peak MB':>8s} "
-          f"{'@short':>7s} {'growth':>7s}")  # fmt: skip
-    for name, p in procs.items():
-        print(f"{name:20s} {_f(p.get('cpu_s'), 7, 2)} {_f(p.get('cpu_us_per_step'), 8, 0)} "
-              f"{_f(p.get('peak_rss_mb'), 8, 1)} {_f(p.get('peak_rss_mb_short'), 7, 1)} "
-              f"{_f(p.get('rss_growth_mb'), 7, 1)}")  # fmt: skip
+    keys = [k for k in results[0] if k not in ("processes", "layout")]
+    print(f"{'':36s} " + " ".join(f"{r['layout']:>24s}" for r in results))
+    for k in keys:
+        print(f"{k:36s} " + " ".join(f"{r[k]!s:>24s}" for r in results))
+    for r in results:
+        print(f"\n{r['layout']}: {'process':20s} {'cpu s':>7s} {'us/step':>8s} {'peak MB':>8s} "
+              f"{'@short':>7s} {'growth':>7s}")  # fmt: skip
+        for name, p in r["processes"].items():
+            print(f"{'':{len(r['layout']) + 2}s}{name:20s} {_f(p.get('cpu_s'), 7, 2)} "
+                  f"{_f(p.get('cpu_us_per_step'), 8, 0)} {_f(p.get('peak_rss_mb'), 8, 1)} "
+                  f"{_f(p.get('peak_rss_mb_short'), 7, 1)} {_f(p.get('rss_growth_mb'), 7, 1)}")  # fmt: skip
     return 0
 
 

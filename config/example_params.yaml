@@ -11,6 +11,10 @@
     watchdog_timeout_s: 10.0
     # wall time to wait for the peers to appear [s]
     startup_timeout_s: 60.0
+    # publish the vehicle's 3D markers (vehicle_markers) this often, in simulated time, with the reference (0: not at all) [Hz]
+    markers_hz: 0.0
+    # pace the steps to this multiple of the wall clock (1: real time, for live viewing and hardware in the loop; 0: as fast as possible)
+    real_time_factor: 0.0
     # simulated time to fly [s] (assumption)
     duration_s: 40.0
     # fixed-step integrator: bs3 (the paper's ode3) or rk4 (paper)
@@ -19,6 +23,8 @@
     step_ns: 1000000
     # |omega| at t = 0 [rad/s] (paper)
     initial_rotor_speed: 300.0
+    # reference trajectory: line eq. (19), circle eq. (20), hover (set point) (paper)
+    reference: "line"
     # total mass m [kg] (paper)
     mass_kg: 0.429
     # arm length L [m] (paper)
@@ -45,7 +51,7 @@
     # answer odom(k) with every stamp up to step k+W (0: only k)
     lookahead_steps: 0
     # number of steps of the flight: no lookahead past the last (0: unbounded)
-    steps: 40000
+    steps: 0
     # sleep this long after each wake-up, so queued messages are taken in batches (0: wake per message) [s]
     batch_period_s: 0.0
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
@@ -66,7 +72,7 @@
     # answer odom(k) with every stamp up to step k+W (0: only k)
     lookahead_steps: 0
     # number of steps of the flight: no lookahead past the last (0: unbounded)
-    steps: 40000
+    steps: 0
     # sleep this long after each wake-up, so queued messages are taken in batches (0: wake per message) [s]
     batch_period_s: 0.0
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)

@@ -14,7 +14,8 @@ Per step k (stamp t_k = k * step_ns), in lockstep:
    (what it applies over [t_k, t_k+1)) and integrates to t_{k+1}.
 
 Nothing is paced by the wall clock or by ``/clock``; each handoff is a reliable topic matched by
-stamp. A flight of N steps carries exactly N messages on every topic below.
+stamp. A flight of N steps carries exactly N messages on every topic of ``TOPICS``; the
+``OPTIONAL_TOPICS`` (3D markers) are for viewers, at a lower rate, and only when asked for.
 """
 
 from __future__ import annotations
@@ -104,7 +105,17 @@ TOPICS: tuple[Topic, ...] = (
           "analysis vector at t_k, one 'joint' per field of STATUS_FIELDS, value in position"),
 )  # fmt: skip
 
-TOPIC_BY_NAME = {t.name: t for t in TOPICS}
+VEHICLE_MARKERS = "vehicle_markers"
+# Topics a flight carries only when asked (not part of the lockstep; not one message per step).
+OPTIONAL_TOPICS: tuple[Topic, ...] = (
+    Topic(VEHICLE_MARKERS, "visualization_msgs/msg/MarkerArray", "sim_node", (),
+          "the vehicle for 3D views, in 'world': arms (a line list), each rotor as a disc tilted "
+          "by its alpha_i, each thrust as an arrow of length 0.15 m * (omega_i / hover speed)^2; "
+          "published with a step's odom every 1 / markers_hz seconds (sim_node markers_hz > 0)",
+          handshake=False),
+)  # fmt: skip
+ALL_TOPICS = TOPICS + OPTIONAL_TOPICS
+TOPIC_BY_NAME = {t.name: t for t in ALL_TOPICS}
 NODES = ("sim_node", "gait_scheduler", "reference_generator", "controller", "recorder")
 # What `tiltrotor eval` needs in a bag.
 REQUIRED_FOR_EVAL = (ODOM, REFERENCE)

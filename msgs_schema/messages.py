@@ -7,7 +7,8 @@ subscriptions, so the graph and the engine carry bit-identical messages.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import struct
+from collections.abc import Callable, Sequence
 from functools import cache
 from typing import Any
 
@@ -350,10 +351,30 @@ batch = _BatchEncoders()
 # ---- decoders ---------------------------------------------------------------------------
 
 
+_STAMP = struct.Struct("<iI")
+
+
+def _stamp_at(data: bytes | memoryview, offset: int) -> int:
+    if len(data) < offset + 8 or data[0] != 0 or data[1] != 1:  # CDR little endian, then the stamp
+        raise cdr.CdrError(f"not a stamped little-endian CDR message ({len(data)} bytes)")
+    sec, nanosec = _STAMP.unpack_from(data, offset)
+    return join_stamp(sec, nanosec)
+
+
 def stamp_of(data: bytes | memoryview) -> int:
     """Header stamp [ns] of any contract message (the header is the first field) or a Clock."""
-    r = cdr._Reader(data)
-    return join_stamp(r.take("<i", 4), r.take("<I", 4))
+    return _stamp_at(data, 4)
+
+
+def stamp_of_marker_array(data: bytes | memoryview) -> int:
+    """The stamp of a MarkerArray: its first marker's header (after the sequence length)."""
+    return _stamp_at(data, 8)
+
+
+def stamp_reader(type_name: str) -> Callable[[bytes | memoryview], int]:
+    """How to read the stamp of a message of ``type_name`` (``stamp_of`` for every header-first
+    type)."""
+    return stamp_of_marker_array if type_name == "visualization_msgs/msg/MarkerArray" else stamp_of
 
 
 def _fast_or_generic(key: str, data: bytes | memoryview) -> tuple[Any, ...] | None:

@@ -15,6 +15,7 @@ ROOT_TYPES = (
     "nav_msgs/msg/Odometry",
     "sensor_msgs/msg/JointState",
     "trajectory_msgs/msg/JointTrajectory",
+    "visualization_msgs/msg/MarkerArray",
 )
 
 

@@ -35,6 +35,7 @@ from tiltrotor_ros.core.state import STATE_SIZE, initial_state
 from tiltrotor_ros.core.timebase import stamp_of_step, time_of
 from tiltrotor_ros.graph import messages as G
 from tiltrotor_ros.graph import status
+from tiltrotor_ros.graph.markers import reference_path, vehicle_markers
 from tiltrotor_ros.graph.parameters import options_from, run_config_from
 from tiltrotor_ros.nodes.common import (
     EXIT_BAD_INPUT,
@@ -75,7 +76,12 @@ class Pacing:
             return None
         late = np.sort(np.array(self.late))
         pick = lambda q: float(late[min(len(late) - 1, int(q * len(late)))])  # noqa: E731
-        return {"p50_s": pick(0.5), "p99_s": pick(0.99), "max_s": float(late[-1]), "steps": len(late)}
+        return {
+            "p50_s": pick(0.5),
+            "p99_s": pick(0.99),
+            "max_s": float(late[-1]),
+            "steps": len(late),
+        }
 
 
 class SimNode(Node):
@@ -97,6 +103,13 @@ class SimNode(Node):
         self.pub_clock = contract_publisher(self, C.CLOCK)
         self.pub_odom = contract_publisher(self, C.ODOM)
         self.pub_state = contract_publisher(self, C.ROTOR_STATE)
+        hz = self.options.markers_hz
+        self.markers_every = max(1, round(1e9 / (hz * self.step_ns))) if hz > 0 else 0
+        self.pub_markers = (
+            contract_publisher(self, C.VEHICLE_MARKERS) if self.markers_every else None
+        )
+        self.reference = self.cfg.make_reference()
+        self.path = reference_path(self.reference, self.cfg.duration_s)
         self.inbox: dict[str, dict[int, bytes]] = {t: {} for t in WAITED}
         for topic in WAITED:
             contract_subscription(
@@ -116,7 +129,8 @@ class SimNode(Node):
         peers = {n.strip() for n in self.options.peers.split(",") if n.strip()} | {"sim_node"}
         record = "recorder" in peers
         need = []
-        for t in C.TOPICS:  # /clock too: the recorder keeps it (volatile: none is sent twice)
+        topics = [*C.TOPICS, *(C.OPTIONAL_TOPICS if self.pub_markers else ())]
+        for t in topics:  # /clock too: the recorder keeps it (volatile: none is sent twice)
             subs = sum(1 for s in t.subscribers if s in peers) + (1 if record else 0)
             pubs = 1 if t.publisher in peers else 0
             need.append((t.name, pubs, subs))
@@ -182,6 +196,11 @@ class SimNode(Node):
                 ) from None
             cmd, alpha, rate = np.array(cmd), np.array(alpha), np.array(rate)
             applied_into(x, cmd, alpha, rate, self.actuators, dt, applied)
+            if self.pub_markers is not None and k % self.markers_every == 0:
+                ref_now = self.reference.sample_array(time_of(stamp))
+                self.pub_markers.publish(
+                    vehicle_markers(stamp, obs, applied, self.cfg.vehicle, ref_now, self.path)
+                )
             step(x, cmd, alpha, rate, self.vehicle, self.actuators, dt, self.method, x1)
             x, x1 = x1, x
             finite = all(math.isfinite(v) for v in x.tolist())
@@ -208,7 +227,14 @@ class SimNode(Node):
         self.pub_clock.publish(M.clock(stamp))
 
     def close(self) -> None:
-        wait_acked([self.pub_clock, self.pub_odom, self.pub_state])
+        wait_acked(
+            [
+                self.pub_clock,
+                self.pub_odom,
+                self.pub_state,
+                *([self.pub_markers] if self.pub_markers else []),
+            ]
+        )
 
 
 def main(args: list[str] | None = None) -> int:

@@ -318,7 +318,7 @@ ENCODERS = {
 def test_every_encoder_is_covered():
     public = {n for n, f in vars(M).items() if callable(f) and getattr(f, "__module__", "") == M.__name__
               and not n.startswith("_") and not n.startswith("decode") and n not in
-              ("split_stamp", "join_stamp", "stamp_of")}  # fmt: skip
+              ("split_stamp", "join_stamp", "stamp_of", "stamp_of_marker_array", "stamp_reader")}  # fmt: skip
     assert public == set(ENCODERS)
     assert {t for t, *_ in ENCODERS.values()} == set(CONTRACT_TYPES)
 

@@ -31,7 +31,7 @@ def test_gait_show_json_samples_one_period_at_1_ms(capsys):
 
 
 def test_gait_analyze_json(capsys):
-    assert main(["gait", "analyze", "walk", "--json"]) == 0
+    assert main(["gait", "analyze", "walk", "--scale", "1", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["singular_at_zero_attitude"] is True and d["min_singular_distance_rad"] == 0.0
     assert main(["gait", "analyze", "walk", "--scale", "3", "--json"]) == 0
@@ -133,3 +133,19 @@ def test_random_run_flag_values_never_traceback(flag, value, capsys):
     assert code in (0, 1, 2)
     if code == 2:
         assert len(err.strip().splitlines()) == 1 and "error" in err
+
+
+@pytest.mark.parametrize("args", [["sim", "--duration", "0.05", "--bag", ""], ["grid", "--out", ""],
+                                  ["gait", "figures", "--out", " "], ["gait", "show", "walk", "--plot", ""],
+                                  ["bag", "recover", "bags/sample_trot_line_3s", ""]])  # fmt: skip
+def test_an_empty_path_is_an_error_not_the_working_folder(args, tmp_path, monkeypatch, capsys):
+    """`--bag $UNSET` once wrote _0.mcap and metadata.yaml into the working folder (and `--out ""`
+    the grid's results); an empty path is now one error line and nothing is written."""
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    args = [str(root / a) if a.startswith("bags/") else a for a in args]
+    monkeypatch.chdir(tmp_path)
+    assert main(args) == 2
+    assert "empty path" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

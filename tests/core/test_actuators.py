@@ -54,7 +54,11 @@ def test_what_the_plant_applies_is_the_ramp_and_the_set_point_by_default():
     alpha, rate = np.array([0.1, 0.2, 0.3, 0.4]), np.array([1.0, 2.0, 3.0, 4.0])
     out = np.empty(APPLIED_SIZE)
     applied_into(x, cmd, alpha, rate, ActuatorParams().kernel, 1e-3, out)
-    assert list(out[0:4]) == list(x[ROTORS]) and list(out[8:12]) == list(alpha) and list(out[12:16]) == list(rate)
+    assert (
+        list(out[0:4]) == list(x[ROTORS])
+        and list(out[8:12]) == list(alpha)
+        and list(out[12:16]) == list(rate)
+    )
     assert list(out[4:8]) == [(c - o) / 1e-3 for c, o in zip(cmd, x[ROTORS], strict=True)]
     applied_into(x, cmd, alpha, rate, ActuatorParams(rotor_time_constant_s=0.02, tilt_time_constant_s=0.1).kernel,
                  1e-3, out)  # fmt: skip
@@ -66,7 +70,9 @@ def test_the_controller_believes_its_model_and_the_plant_obeys_the_truth():
     err = ModelError(mass_error=0.1, inertia_error=-0.2, kf_error=0.05, km_error=0.3)
     cfg = RunConfig(gait="walk", reference="line", duration_s=3.0, model_error=err)
     model = cfg.controller_vehicle
-    assert model.mass_kg == pytest.approx(P.mass_kg * 1.1) and model.kf == pytest.approx(P.kf * 1.05)
+    assert model.mass_kg == pytest.approx(P.mass_kg * 1.1) and model.kf == pytest.approx(
+        P.kf * 1.05
+    )
     assert model.inertia == pytest.approx(tuple(i * 0.8 for i in P.inertia)) and cfg.vehicle == P
     plain = RunConfig()
     assert plain.controller_vehicle is plain.vehicle  # no error, no copy

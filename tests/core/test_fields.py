@@ -101,8 +101,15 @@ def test_every_run_field_is_a_flag(module):
 
 
 # Run fields no node takes: the score's start is the evaluation's (fly, eval), not a node's.
-NOT_A_NODE_PARAMETER = {"sup_start_s", "max_error_m", "max_tilt_deg", "mass_error", "inertia_error",
-                        "kf_error", "km_error"}  # the evaluation's; the controller gets its model
+NOT_A_NODE_PARAMETER = {
+    "sup_start_s",
+    "max_error_m",
+    "max_tilt_deg",
+    "mass_error",
+    "inertia_error",
+    "kf_error",
+    "km_error",
+}  # the evaluation's; the controller gets its model
 
 
 def test_every_run_field_is_a_parameter_of_the_nodes_that_use_it():

@@ -107,7 +107,9 @@ def test_derivative(x, u, p, a, t):
        rate=vec(4, 20.0, special=False), p=VEHICLES, a=ACTUATORS, method=st.sampled_from([0, 1]))  # fmt: skip
 def test_plant_step(x, cmd, alpha, rate, p, a, method):
     assert_same(plant.step, x, cmd, alpha, rate, p.kernel, a.kernel, 1e-3, method, np.empty(21))
-    assert_same(plant.applied_into, x, cmd, alpha, rate, a.kernel, 1e-3, np.empty(plant.APPLIED_SIZE))
+    assert_same(
+        plant.applied_into, x, cmd, alpha, rate, a.kernel, 1e-3, np.empty(plant.APPLIED_SIZE)
+    )
 
 
 # Tilt set points at and near the walk's (unscaled) most singular instant exercise the guard.

@@ -63,3 +63,24 @@ def test_divergence_finds_the_first_offending_sample():
     assert (d.step, d.t_s) == (5, pytest.approx(0.5)) and "flipped" in d.reason
     pos[3, 2] = np.nan
     assert divergence(t, pos, ref, q, lim).step == 3
+
+
+@pytest.mark.parametrize(
+    "vehicle", [{"kf": 1e100}, {"inertia": (1e-60, 1e-60, 1e-60)}, {"km": 1e200}]
+)
+def test_absurd_parameters_diverge_the_same_compiled_and_interpreted(vehicle):
+    """Reported: K_f = 1e100 or I = 1e-60 raised ZeroDivisionError out of the compiled loop (numba's
+    Python error model) while the interpreted twin flew on; both now give the same diverged run."""
+    import dataclasses
+
+    from tiltrotor_ros.core.params import VehicleParams
+
+    cfg = RunConfig(duration_s=0.05, vehicle=dataclasses.replace(VehicleParams(), **vehicle))
+    a, b = simulate(cfg), simulate(cfg, backend="python")
+    assert a.status == b.status == "diverged"
+    assert a.divergence.step == b.divergence.step and a.divergence.reason == b.divergence.reason
+
+
+def test_an_absurd_initial_rotor_speed_is_lost_not_a_traceback():
+    r = simulate(RunConfig(duration_s=0.05, initial_rotor_speed=1e40))
+    assert r.status == "diverged" and "tracking error" in r.divergence.reason

@@ -31,3 +31,16 @@ def test_only_fly_pipelines_the_time_only_nodes():
         assert piped[node]["steps"] == 2000  # never past the flight's last step
     # The lockstep pair never sleeps: nothing there may wait on the wall clock.
     assert "batch_period_s" not in piped["sim_node"] and "batch_period_s" not in piped["controller"]
+
+
+def test_the_plant_alone_holds_the_flight_length_in_the_example_file():
+    """Issue 15 (2): a `ros2 run` user sets the plant's duration and nothing else; the time-only
+    nodes (no lookahead) and the recorder learn the end of the flight from the graph."""
+    plain = from_run_config(RunConfig(duration_s=10.0), bag="b")
+    assert plain["sim_node"]["duration_s"] == 10.0
+    for node in ("gait_scheduler", "reference_generator"):
+        assert plain[node]["steps"] == 0  # unbounded: they answer whatever the plant flies
+    length_like = {"steps", "duration_s", "expected_steps"}
+    for node, params in plain.items():
+        if node != "sim_node":
+            assert all(params[k] in (0, 0.0) for k in length_like & set(params)), node

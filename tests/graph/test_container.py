@@ -8,6 +8,7 @@ import time
 import pytest
 
 from msgs_schema import contract as C
+from tiltrotor_ros.bag.engine_bag import simulate_to_bag
 from tiltrotor_ros.bag.reader import MAGIC
 from tiltrotor_ros.config import RunConfig
 from tiltrotor_ros.core.params import ActuatorParams, ModelError
@@ -22,18 +23,20 @@ pytestmark = pytest.mark.graph
 NS = "/tiltrotor"
 
 
-def test_container_and_process_layouts_record_the_same_bytes(tmp_path):
+def test_container_process_and_engine_record_the_same_bytes(tmp_path):
+    """With actuator lag, a controller model error and the 3D markers on."""
     cfg = RunConfig(gait="walk", reference="circle", duration_s=2.0, model_error=ModelError(kf_error=0.05),
                     actuators=ActuatorParams(rotor_time_constant_s=0.02))  # fmt: skip
-    a = fly(cfg, tmp_path / "process")
-    b = fly(cfg, tmp_path / "container", layout="container")
+    a = fly(cfg, tmp_path / "process", markers_hz=20.0)
+    b = fly(cfg, tmp_path / "container", layout="container", markers_hz=20.0)
+    simulate_to_bag(cfg, tmp_path / "engine", markers_hz=20.0)
     assert a.status == b.status == "ok", (a.message, b.message)
     assert set(b.processes) == {"container"} and b.processes["container"]["cpu_s"] > 0
-    ma, mb = _messages(tmp_path / "process"), _messages(tmp_path / "container")
-    assert set(ma) == set(mb) and len(ma) == len(C.TOPICS)
+    ma, mb, me = (_messages(tmp_path / n) for n in ("process", "container", "engine"))
+    assert set(ma) == set(mb) == set(me) and len(ma) == len(C.ALL_TOPICS)
     for topic in ma:
-        assert ma[topic] == mb[topic], topic  # every stamp, every byte
-    assert b.evaluation["steps"] == 2000
+        assert ma[topic] == mb[topic] == me[topic], topic  # every stamp, every byte
+    assert len(ma[C.resolve(C.VEHICLE_MARKERS)]) == 40 and b.evaluation["steps"] == 2000
 
 
 def _start_container(tmp_path, domain, nodes: str, **recorder):
@@ -43,10 +46,14 @@ def _start_container(tmp_path, domain, nodes: str, **recorder):
     f = tmp_path / "p.yaml"
     f.write_text(params_yaml(params, NS))
     argv = [*command("container"), "--ros-args", "-r", f"__ns:={NS}", "--params-file", str(f)]
-    return subprocess.Popen(argv, env=child_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        argv, env=child_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
-def test_a_failing_callback_names_its_node_finalizes_the_bag_and_exits_non_zero(tmp_path, domain, peer):
+def test_a_failing_callback_names_its_node_finalizes_the_bag_and_exits_non_zero(
+    tmp_path, domain, peer
+):
     """The container hosting the controller and the recorder; the test sends a step whose odom
     does not decode (a Clock's bytes): the controller's callback fails."""
     from msgs_schema import messages as M
@@ -54,7 +61,9 @@ def test_a_failing_callback_names_its_node_finalizes_the_bag_and_exits_non_zero(
 
     proc = _start_container(tmp_path, domain, "controller,recorder")
     pubs = {t: contract_publisher(peer.node, t) for t in (C.ODOM, C.TILT_SETPOINT, C.REFERENCE)}
-    assert peer.spin_until(lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), timeout=60)
+    assert peer.spin_until(
+        lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), timeout=60
+    )
     time.sleep(0.5)
     pubs[C.TILT_SETPOINT].publish(M.tilt_setpoint(0, (0.0,) * 4, (0.0,) * 4))
     pubs[C.REFERENCE].publish(M.reference(0, ((0.0,) * 4,) * 4))

@@ -3,6 +3,7 @@ first thing `fly` says, and what it leaves behind."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -57,7 +58,27 @@ def test_kill_9_of_fly_ends_every_node_within_2_s_and_finalizes_the_bag(tmp_path
         assert sum(1 for _ in rd.messages()) > 3000
 
 
-def test_under_ros2_run_only_the_plant_knows_the_length_and_the_recorder_ends_with_it(tmp_path, start_node):
+def test_signals_during_the_recorders_shutdown_do_not_leave_its_bag_unfinalized(
+    tmp_path, start_node
+):
+    """Reported (a full test run): after SIGKILL of fly, a second SIGTERM reached the recorder while
+    it closed its bag and the KeyboardInterrupt it raised left the bag without its summary."""
+    bag = tmp_path / "bag"
+    recorder = start_node("recorder", bag=str(bag))
+    assert wait_until(lambda: any(bag.glob("*.mcap")), 60)
+    time.sleep(0.5)
+    t_end = time.monotonic() + 3.0
+    while recorder.poll() is None and time.monotonic() < t_end:  # a storm of SIGTERMs
+        with contextlib.suppress(ProcessLookupError):
+            recorder.send_signal(signal.SIGTERM)
+        time.sleep(0.0002)
+    assert recorder.wait(timeout=10) == 0, recorder.stderr.read().decode()[-2000:]
+    assert next(bag.glob("*.mcap")).read_bytes()[-len(MAGIC) :] == MAGIC
+
+
+def test_under_ros2_run_only_the_plant_knows_the_length_and_the_recorder_ends_with_it(
+    tmp_path, start_node
+):
     """Five nodes as `ros2 run` starts them, the flight's length set once (the plant's
     duration): the recorder finalizes once the plant is gone, the others keep serving."""
     bag = tmp_path / "bag"
@@ -89,7 +110,9 @@ def test_fly_says_its_domain_and_how_to_attach_first_and_leaves_no_temporary_fil
     first = out.stderr.splitlines()[0]
     s = json.loads(out.stdout)
     d = s["domain_id"]
-    assert f"ROS domain {d}" in first and f"ROS_DOMAIN_ID={d}" in first and "ros2 topic echo" in first
+    assert (
+        f"ROS domain {d}" in first and f"ROS_DOMAIN_ID={d}" in first and "ros2 topic echo" in first
+    )
     assert "your ROS_DOMAIN_ID=0 is not used" in first  # why fly took another one
     assert s["logs"].startswith(str(tmp_path / "log"))
     assert {"sim_node.log", "recorder.log", "params.yaml"} <= set(os.listdir(s["logs"]))

@@ -80,7 +80,9 @@ def test_a_missing_rclpy_internal_is_named_at_start(ctx, monkeypatch):
     from tiltrotor_ros.nodes import executor as ex
 
     monkeypatch.setattr(ex, "_rclpy", types.SimpleNamespace())  # an implementation without WaitSet
-    with pytest.raises(RuntimeError, match=r"lacks .*rclpy_implementation\.WaitSet.*TILTROTOR_EXECUTOR=single"):
+    with pytest.raises(
+        RuntimeError, match=r"lacks .*rclpy_implementation\.WaitSet.*TILTROTOR_EXECUTOR=single"
+    ):
         ex.DirectExecutor(context=ctx)
 
 

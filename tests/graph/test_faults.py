@@ -28,10 +28,15 @@ LONG = RunConfig(gait="trot", reference="line", duration_s=120.0)
 
 
 def _inject(procs_box: dict, name: str, sig: int, after_s: float) -> threading.Thread:
+    """Send ``sig`` to ``name`` once the flight has flown ``after_s`` of simulated time.
+
+    Counted in simulated time (the plant's progress reports), not from the processes' start:
+    on a loaded machine the nodes take seconds to start, and a fault injected by the wall clock
+    can land before the first step."""
+
     def run():
-        while "procs" not in procs_box:
-            time.sleep(0.05)
-        time.sleep(after_s)
+        while procs_box.get("t", 0.0) < after_s:
+            time.sleep(0.02)
         procs_box["t_inject"] = time.monotonic()
         procs_box["pids"] = [p.pid for p in procs_box["procs"].values()]
         os.kill(procs_box["procs"][name].pid, sig)
@@ -47,14 +52,16 @@ def _assert_no_orphans(pids):
             os.kill(pid, 0)
 
 
-def _fly_with_fault(tmp_path, name, sig, after_s=6.0, **kw):
+def _fly_with_fault(tmp_path, name, sig, after_s=2.0, **kw):
     box: dict = {}
     _inject(box, name, sig, after_s)
     t0 = time.monotonic()
     r = fly(
-        LONG, tmp_path / f"fault_{name}", on_started=lambda p: box.__setitem__("procs", p), **kw
-    )
-    return r, box, time.monotonic() - t0
+        LONG, tmp_path / f"fault_{name}", on_started=lambda p: box.__setitem__("procs", p),
+        progress=lambda t, _total: box.__setitem__("t", t), **kw,
+    )  # fmt: skip
+    box["t_end"] = time.monotonic()
+    return r, box, box["t_end"] - t0
 
 
 @pytest.mark.parametrize(
@@ -88,10 +95,10 @@ def test_the_recorder_killed_mid_flight_leaves_a_recovered_bag(tmp_path):
 
 
 def test_a_hung_controller_trips_the_plant_watchdog(tmp_path):
-    r, box, elapsed = _fly_with_fault(tmp_path, "controller", signal.SIGSTOP, watchdog_s=2.0)
+    r, box, _ = _fly_with_fault(tmp_path, "controller", signal.SIGSTOP, watchdog_s=2.0)
     assert r.status == "failed"
     assert "watchdog" in r.message and "/tiltrotor/rotor_cmd" in r.message
-    assert elapsed - (box["t_inject"] - 0) < 60  # ended, did not free-wheel
+    assert box["t_end"] - box["t_inject"] < 60  # ended, did not free-wheel
     _assert_no_orphans(box["pids"])
     assert read_flight(r.bag).steps > 100
 

@@ -20,7 +20,11 @@ CFG = RunConfig(gait="walk", reference="line", duration_s=0.3)
 
 
 def _tiltrotor_temp() -> set[str]:
-    return {n for n in os.listdir(tempfile.gettempdir()) if n.startswith("tiltrotor") and n != LOCK_DIR.name}
+    return {
+        n
+        for n in os.listdir(tempfile.gettempdir())
+        if n.startswith("tiltrotor") and n != LOCK_DIR.name
+    }
 
 
 def _held_locks(domains: set[int]) -> list[str]:
@@ -40,7 +44,9 @@ def _held_locks(domains: set[int]) -> list[str]:
 
 
 def _children() -> list[str]:
-    return subprocess.run(["pgrep", "-P", str(os.getpid())], capture_output=True, text=True).stdout.split()
+    return subprocess.run(
+        ["pgrep", "-P", str(os.getpid())], capture_output=True, text=True
+    ).stdout.split()
 
 
 def test_twenty_in_a_row_and_three_at_once_leave_nothing_behind(tmp_path, monkeypatch):
@@ -49,13 +55,17 @@ def test_twenty_in_a_row_and_three_at_once_leave_nothing_behind(tmp_path, monkey
     pids: list[int] = []
     domains: set[int] = set()
     for i in range(20):
-        r = fly(CFG, tmp_path / f"seq{i}", on_started=lambda p: pids.extend(c.pid for c in p.values()))
+        r = fly(
+            CFG, tmp_path / f"seq{i}", on_started=lambda p: pids.extend(c.pid for c in p.values())
+        )
         assert r.status == "ok", r.message
         domains.add(r.domain_id)
     results: dict[int, str] = {}
 
     def one(i: int) -> None:
-        r = fly(CFG, tmp_path / f"par{i}", on_started=lambda p: pids.extend(c.pid for c in p.values()))
+        r = fly(
+            CFG, tmp_path / f"par{i}", on_started=lambda p: pids.extend(c.pid for c in p.values())
+        )
         results[i] = r.status if r.status == "ok" else f"{r.status}: {r.message}"
         domains.add(r.domain_id)
 

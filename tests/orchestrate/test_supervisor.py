@@ -42,7 +42,9 @@ def _alive(pid: int) -> bool:
 
 def test_reports_arrive_as_values_and_the_last_problem_is_the_warning(tmp_path):
     seen = []
-    with Supervisor(dict(os.environ), tmp_path, on_report=lambda c, r: seen.append(r["kind"])) as sup:
+    with Supervisor(
+        dict(os.environ), tmp_path, on_report=lambda c, r: seen.append(r["kind"])
+    ) as sup:
         child = sup.start("a", [*CHILD, REPORTER])
         assert sup.wait("a", 30) == 0
         wait_until(lambda: "progress" in child.reports and child.reports["progress"]["t"] == 3.0, 5)
@@ -55,7 +57,9 @@ def test_last_problem_says_when_there_was_none_and_reads_tracebacks(tmp_path):
     log = tmp_path / "x.log"
     log.write_text("[INFO] one\n[INFO] two\n")
     assert last_problem(log) == "it logged no warning or error"
-    log.write_text('[INFO] one\nTraceback (most recent call last):\n  File "x", line 1\nKeyError: 3\n')
+    log.write_text(
+        '[INFO] one\nTraceback (most recent call last):\n  File "x", line 1\nKeyError: 3\n'
+    )
     assert last_problem(log) == "KeyError: 3"
     assert last_problem(tmp_path / "missing.log") == "no log"
 
@@ -68,7 +72,9 @@ def test_stop_escalates_to_sigterm_and_continues_a_stopped_child(tmp_path):
     with Supervisor(dict(os.environ), tmp_path) as sup:
         a = sup.start("a", [*CHILD, stubborn])
         b = sup.start("b", [*CHILD, "import time; print('ready', flush=True); time.sleep(60)"])
-        assert wait_until(lambda: "ready" in a.log_path.read_text() and "ready" in b.log_path.read_text(), 20)
+        assert wait_until(
+            lambda: "ready" in a.log_path.read_text() and "ready" in b.log_path.read_text(), 20
+        )
         os.kill(b.pid, signal.SIGSTOP)
         t0 = time.monotonic()
         codes = sup.stop([["a", "b"]], grace=(0.5, 2.0))
@@ -87,14 +93,16 @@ while "started" not in child.reports:
     time.sleep(0.05)
 print(child.pid, flush=True)
 time.sleep(120)
-""".replace("SLEEPER", repr("""
+""".replace(
+    "SLEEPER",
+    repr("""
 import time
 from tiltrotor_ros.graph import status
 status.die_with_parent()
 status.report("started")
 time.sleep(120)
-"""))
-
+"""),
+)
 
 
 def test_a_child_does_not_outlive_a_killed_supervisor(tmp_path):

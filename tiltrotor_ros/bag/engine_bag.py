@@ -32,6 +32,7 @@ from ..core.plant import (
 )
 from ..core.timebase import stamp_of_step
 from ..engine.run import History, RunResult, simulate
+from ..graph.markers import reference_path, vehicle_markers
 from ..graph.messages import step_messages
 from .writer import BagWriter
 
@@ -49,9 +50,10 @@ STEP_KINDS = (
 
 def simulate_to_bag(cfg: RunConfig, bag: str | Path, overwrite: bool = False,
                     namespace: str = C.DEFAULT_NAMESPACE, backend: str = "auto",
-                    fast: bool = True, chunk_size: int = 1 << 20) -> RunResult:  # fmt: skip
+                    fast: bool = True, chunk_size: int = 1 << 20, markers_hz: float = 0.0) -> RunResult:  # fmt: skip
     """Fly ``cfg`` in-process and record every contract topic to ``bag``. ``fast=False``: the
-    per-message path (same messages, same file; about ten times slower)."""
+    per-message path (same messages, same file; about ten times slower). ``markers_hz`` > 0
+    adds the vehicle's 3D markers as the plant node publishes them (``graph.markers``)."""
     record = config_record(cfg, engine="inprocess")
     writer = BagWriter.create(
         bag,
@@ -64,9 +66,27 @@ def simulate_to_bag(cfg: RunConfig, bag: str | Path, overwrite: bool = False,
     try:
         result = simulate(cfg, backend=backend)
         write_history(writer, result, namespace, fast=fast)
+        if markers_hz > 0:
+            write_markers(writer, result, markers_hz, namespace)
         return result
     finally:
         writer.close()
+
+
+def write_markers(writer: BagWriter, result: RunResult, hz: float,
+                  namespace: str = C.DEFAULT_NAMESPACE) -> None:  # fmt: skip
+    """The plant's markers, every ``round(1 / (hz dt))`` steps from step 0 (as ``sim_node``)."""
+    topic = C.resolve(C.VEHICLE_MARKERS, namespace)
+    every = max(1, round(1e9 / (hz * result.config.dt_ns)))
+    h, cfg = result.history, result.config
+    path = reference_path(cfg.make_reference(), cfg.duration_s)
+    for k in range(0, result.steps, every):
+        stamp = stamp_of_step(k, cfg.dt_ns)
+        writer.write(
+            topic,
+            stamp,
+            vehicle_markers(stamp, h.obs[k], h.applied[k], cfg.vehicle, h.reference[k], path),
+        )
 
 
 def step_stamps(result: RunResult) -> np.ndarray:

@@ -28,7 +28,9 @@ def _episodes(mask: np.ndarray) -> int:
     return int(np.count_nonzero(np.diff(np.concatenate([[0], m])) == 1))
 
 
-def evaluate(f: Flight, t_start: float = SUP_START_S, limits: DivergenceLimits | None = None) -> dict[str, Any]:
+def evaluate(
+    f: Flight, t_start: float = SUP_START_S, limits: DivergenceLimits | None = None
+) -> dict[str, Any]:
     """Summary of a flight; ``sup_error_m`` is eq. (21) over t >= ``t_start``; ``status``
     diverged when the flight left ``limits`` (``core.metrics.divergence``, as the engine)."""
     ok = ~np.isnan(f.reference[:, 0, 0])

@@ -131,26 +131,37 @@ class BagWriter:
                 self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD
             )
         self._writer.start(profile="ros2", library=f"tiltrotor_ros {__version__} (mcap-python)")
-        schemas: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
         for t in C.TOPICS:
-            if t.type not in schemas:
-                schemas[t.type] = self._writer.register_schema(
-                    name=t.type, encoding="ros2msg", data=schema_text(t.type).encode()
-                )
-            topic = C.resolve(t.name, self.namespace)
-            qos = C.qos_yaml(t.qos)
-            cid = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=schemas[t.type],
-                metadata={"offered_qos_profiles": qos, "topic_type_hash": TYPE_HASHES[t.type]},
-            )  # fmt: skip
-            self._channels[topic] = _Channel(cid, topic, t.type, qos)
+            self._register(t)
         self._write_metadata_yaml()  # a bag cut short still has one (with the counts at start)
+
+    def _register(self, t: C.Topic) -> _Channel:
+        if t.type not in self._schemas:
+            self._schemas[t.type] = self._writer.register_schema(
+                name=t.type, encoding="ros2msg", data=schema_text(t.type).encode()
+            )
+        topic = C.resolve(t.name, self.namespace)
+        qos = C.qos_yaml(t.qos)
+        cid = self._writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[t.type],
+            metadata={"offered_qos_profiles": qos, "topic_type_hash": TYPE_HASHES[t.type]},
+        )  # fmt: skip
+        self._channels[topic] = _Channel(cid, topic, t.type, qos)
+        return self._channels[topic]
+
+    def _optional(self, topic: str) -> _Channel:
+        """An optional contract topic's channel, registered with its first message."""
+        for t in C.OPTIONAL_TOPICS:
+            if C.resolve(t.name, self.namespace) == topic:
+                return self._register(t)
+        raise KeyError(f"{topic} is not a topic of the contract")
 
     def topics(self) -> list[str]:
         return list(self._channels)
 
     def write(self, topic: str, stamp_ns: int, data: bytes) -> None:
-        ch = self._channels[topic]
+        ch = self._channels.get(topic) or self._optional(topic)
         self._writer.add_message(
             ch.id, log_time=stamp_ns, data=data, publish_time=stamp_ns, sequence=ch.count
         )

@@ -10,12 +10,13 @@ from typing import Any
 from ..bag.reader import BagContents, BagError, scan_bag, skipped_messages
 from ..bag.repair import recover_to
 from ..bag.writer import BagExistsError
-from .common import CliError, print_json
+from .common import CliError, not_empty, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     ap = sub.add_parser("bag", help="inspect a bag, or recover what is readable in a damaged one")
-    bsub = ap.add_subparsers(dest="bag_command", required=True)
+    ap.set_defaults(func=lambda args: (ap.print_help(), 0)[1])  # `tiltrotor bag` alone
+    bsub = ap.add_subparsers(dest="bag_command", metavar="SUBCOMMAND")
     p_info = bsub.add_parser("info", help="status (ok | truncated | corrupt), chunks, counts")
     p_info.add_argument("bag", help="bag directory (rosbag2 layout) or .mcap file")
     p_info.add_argument("--json", action="store_true", help="print one JSON object")
@@ -23,7 +24,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p_rec = bsub.add_parser("recover", help="write a clean bag of everything readable in IN to OUT")
     p_rec.add_argument("src", metavar="IN", help="bag directory or .mcap file (cut short, damaged)")
     p_rec.add_argument("out", metavar="OUT", help="bag directory to write (rosbag2 layout)")
-    p_rec.add_argument("--force", action="store_true", help="replace OUT if it holds a bag")
+    p_rec.add_argument("--overwrite", "--force", dest="force", action="store_true",
+                       help="replace OUT if it holds a bag (as sim and fly; --force: the same)")  # fmt: skip
     p_rec.add_argument("--json", action="store_true", help="print one JSON object")
     p_rec.set_defaults(func=run_recover)
 
@@ -79,11 +81,12 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_recover(args: argparse.Namespace) -> int:
+    not_empty(args.out, "OUT")
     try:
         r = recover_to(args.src, args.out, overwrite=args.force)
     except BagExistsError:
         raise CliError(
-            f"{args.out}: exists and is not empty (pass --force to replace it)"
+            f"{args.out}: exists and is not empty (pass --overwrite to replace it)"
         ) from None
     except BagError as exc:
         raise CliError(str(exc)) from None

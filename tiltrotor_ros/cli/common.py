@@ -1,25 +1,36 @@
-"""Shared CLI plumbing: one-line errors with exit status 2, run flags, JSON output."""
+"""Shared CLI plumbing: one-line errors with exit status 2, run flags, output paths, plots,
+notes about the score, JSON output."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import sys
+from pathlib import Path
 from typing import Any, NoReturn
 
 from ..config import RunConfig
 from ..core import fields
 
+EXIT_FAILED = 1
 EXIT_USAGE = 2
+PLOT_FORMATS = (".png", ".pdf", ".svg")  # what --plot PATH writes (by its suffix)
 
 
 class CliError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
+def one_line(message: str) -> str:
+    """``message`` as one printable line: control characters (a newline in a value the user
+    typed, say) are written as escapes."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(message))
+
+
 def fail(message: str) -> NoReturn:
-    print(f"tiltrotor: error: {message}", file=sys.stderr)
+    print(f"tiltrotor: error: {one_line(message)}", file=sys.stderr)
     raise SystemExit(EXIT_USAGE)
 
 
@@ -40,6 +51,26 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def non_negative_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return v
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
     return v
 
 
@@ -100,6 +131,26 @@ def add_run_flags(ap: argparse.ArgumentParser) -> None:
                 g.add_argument(leaf.flag, **_flag_kwargs(leaf))
 
 
+def _flag_names() -> dict[str, str]:
+    """{"RunConfig.period_s": "--period", "ControllerConfig.kp": "--kp", ...}: how the declared
+    fields' validation names a value, and the flag that sets it."""
+    out = {}
+    for leaf in fields.leaves(RunConfig, exposed_only=True):
+        cls: Any = RunConfig
+        for name in leaf.path[:-1]:
+            cls = fields.kinds(cls)[name].config
+        out[f"{cls.__name__}.{leaf.path[-1]}"] = leaf.flag
+    return out
+
+
+def in_flag_terms(message: str) -> str:
+    """A validation message with the field's name replaced by the flag that sets it."""
+    for owner, flag in sorted(_flag_names().items(), key=lambda kv: -len(kv[0])):
+        if owner in message:
+            message = message.replace(f"({owner})", f"({flag})").replace(owner, flag)
+    return message
+
+
 def run_config_from_args(args: argparse.Namespace) -> RunConfig:
     """The RunConfig of the given flags (the others keep their declared defaults)."""
     given = {leaf.name: getattr(args, leaf.name) for leaf in fields.leaves(RunConfig, exposed_only=True)
@@ -109,7 +160,7 @@ def run_config_from_args(args: argparse.Namespace) -> RunConfig:
         cfg.make_gait()  # validates the gait (file, period, scale) before anything runs
         return cfg
     except ValueError as exc:  # GaitFileError is a ValueError
-        raise CliError(str(exc)) from None
+        raise CliError(in_flag_terms(str(exc))) from None
 
 
 def compile_notice() -> None:
@@ -126,3 +177,128 @@ def compile_notice() -> None:
 
 def print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=None, sort_keys=False, allow_nan=False))
+
+
+def warn(message: str) -> None:
+    print(f"tiltrotor: warning: {message}", file=sys.stderr, flush=True)
+
+
+def note(message: str) -> None:
+    print(f"tiltrotor: note: {message}", file=sys.stderr, flush=True)
+
+
+# -- output paths ------------------------------------------------------------------------------
+
+
+def _first_existing(p: Path) -> Path:
+    for q in (p, *p.parents):
+        if q.exists():
+            return q
+    return Path(".")  # pragma: no cover - a relative path's parents end in "."
+
+
+def _check_parents(p: Path, flag: str) -> None:
+    """The folders above ``p`` exist or can be made: the nearest existing one is a folder we
+    may write in."""
+    base = _first_existing(p.parent) if p.parent != p else p
+    if not base.is_dir():
+        raise CliError(f"{flag} {p}: {base} is a file, not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise CliError(f"{flag} {p}: cannot write in {base} (permission denied)")
+
+
+def not_empty(path: str | Path, flag: str) -> Path:
+    """An empty argument (an unset shell variable, most often) is an error, not the working
+    directory."""
+    if not str(path).strip():
+        raise CliError(f"{flag}: empty path (write . for the current folder)")
+    return Path(path)
+
+
+def output_dir(path: str | Path, flag: str) -> Path:
+    """Check, before any work is done, that ``path`` can be a folder of results: it is a folder
+    or can be made (missing parents are made when it is written)."""
+    p = not_empty(path, flag)
+    if p.exists() and not p.is_dir():
+        raise CliError(f"{flag} {p}: exists and is not a folder")
+    if p.exists():
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise CliError(f"{flag} {p}: cannot write in it (permission denied)")
+        return p
+    _check_parents(p, flag)
+    return p
+
+
+def output_file(path: str | Path, flag: str, formats: tuple[str, ...] = PLOT_FORMATS) -> Path:
+    """Check, before any work is done, that ``path`` can be written as a file of one of
+    ``formats`` (by suffix; none means the first, which is appended); returns the path written."""
+    p = not_empty(path, flag)
+    if p.is_dir():
+        raise CliError(f"{flag} {p}: is a folder; give a file name")
+    if not p.name or p.name in (".", ".."):
+        raise CliError(f"{flag} {path!s}: not a file name")
+    if not p.suffix:
+        p = p.with_name(p.name + formats[0])
+    if p.suffix.lower() not in formats:
+        raise CliError(
+            f"{flag} {p}: unknown format {p.suffix!r}; write one of {', '.join(formats)}"
+        )
+    if p.is_dir():
+        raise CliError(f"{flag} {p}: is a folder; give a file name")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise CliError(f"{flag} {p}: cannot overwrite it (permission denied)")
+    _check_parents(p, flag)
+    return p
+
+
+def bag_dir(path: str | Path, flag: str, overwrite: bool) -> Path:
+    """Check a bag directory to write before the run: a new or empty folder, or (with
+    ``--overwrite``) one that holds only a bag. The same rules as ``fly``'s."""
+    from ..orchestrate.flight import is_bag_dir
+
+    p = output_dir(path, flag)
+    if p.is_dir() and any(p.iterdir()):
+        if not overwrite:
+            raise CliError(f"{flag} {p}: bag directory exists and is not empty "
+                           "(use another --bag or --overwrite)")  # fmt: skip
+        if not is_bag_dir(p):
+            raise CliError(f"{flag} {p}: not a bag (files other than metadata.yaml and *.mcap); "
+                           "--overwrite only replaces bags")  # fmt: skip
+    return p
+
+
+# -- plots ---------------------------------------------------------------------------------------
+
+PLOTS_MISSING = "plots need matplotlib, which is not installed: pip install 'tiltrotor_ros[plot]'"
+
+
+def plotting_error() -> str | None:
+    """None when matplotlib imports, else the one line that says how to get it."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return PLOTS_MISSING
+    return None
+
+
+def require_plotting() -> None:
+    msg = plotting_error()
+    if msg:
+        raise CliError(msg)
+
+
+# -- the score ------------------------------------------------------------------------------------
+
+
+RUN_HINT = "fly longer (--duration) or lower --sup-start"
+BAG_HINT = "give a lower --sup-start (0 scores the whole flight)"
+
+
+def sup_note(sup: float | None, last_t: float | None, length_s: float, sup_start: float,
+             what: str = "the run", hint: str = RUN_HINT) -> str | None:  # fmt: skip
+    """Why there is no score when a run ends before the supremum's start (eq. 21 is over
+    t >= ``sup_start``; ``last_t`` is the last stamp): one line, else None."""
+    if sup is not None or last_t is None or last_t >= sup_start - 1e-12:
+        return None
+    return (f"no sup error: {what} lasts {length_s:g} s and the score starts at t = {sup_start:g} s "
+            f"(--sup-start); {hint}")  # fmt: skip

@@ -12,10 +12,16 @@ from .common import (
     CliError,
     add_run_flags,
     compile_notice,
+    integer,
+    non_negative_float,
+    note,
+    output_dir,
     positive_float,
     print_json,
     run_config_from_args,
+    sup_note,
 )
+from .progress import Progress, wanted
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
@@ -33,7 +39,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     ap.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     ap.add_argument(
-        "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use (default: a free one)"
+        "--domain-id",
+        type=integer,
+        default=None,
+        metavar="N",
+        help="ROS_DOMAIN_ID to use, 0-232 (default: a free one; refused while another flight holds it)",
     )
     ap.add_argument(
         "--watchdog",
@@ -51,57 +61,76 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="the time-only nodes answer each step only as it comes, and nothing is batched "
         "(slower; the same numbers)",
     )  # fmt: skip
+    ap.add_argument(
+        "--layout", choices=("process", "container"), default="process",
+        help="process: a process per node (default; a crash takes one node down); container: the "
+        "five nodes in one process on one executor (faster, the same bag)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--real-time", type=non_negative_float, nargs="?", const=1.0, default=0.0, metavar="FACTOR",
+        help="pace the plant to FACTOR times the wall clock (alone: 1, real time; default 0: as "
+        "fast as the graph goes); the lateness of its steps is reported",
+    )  # fmt: skip
+    ap.add_argument(
+        "--markers", type=positive_float, nargs="?", const=25.0, default=0.0, metavar="HZ",
+        help="record the vehicle's 3D markers (visualization_msgs/MarkerArray: arms, tilted "
+        "rotors, thrusts, the reference) at HZ of simulated time (alone: 25) for Foxglove/RViz",
+    )  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.set_defaults(func=run)
 
 
 class _Progress:
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.last = -1.0
+    """What fly shows on stderr: its notices, and on a terminal (not under --json) a bar of the
+    simulated time with the elapsed time, the ETA and the live real-time factor."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.bar: Progress | None = None
 
     def notice(self, line: str) -> None:
-        print(f"[fly] {line}", file=sys.stderr, flush=True)
+        text = f"[fly] {line}"
+        if self.bar is not None:
+            self.bar.note(text)
+        else:
+            print(text, file=sys.stderr, flush=True)
 
     def __call__(self, t: float, total: float) -> None:
-        if self.tty:
-            width = 30
-            done = int(width * t / total) if total else width
-            sys.stderr.write(
-                f"\r[fly] {'#' * done}{'.' * (width - done)} {t:7.1f} / {total:.1f} s simulated"
-            )
-            sys.stderr.flush()
-        elif t - self.last >= max(1.0, total / 10) or t >= total:
-            self.last = t
-            print(f"[fly] {t:.1f} / {total:.1f} s simulated", file=sys.stderr, flush=True)
+        if self.bar is None:
+            self.bar = Progress("fly", total, enabled=self.enabled)
+        self.bar.update(t)
 
     def end(self) -> None:
-        if self.tty:
-            sys.stderr.write("\n")
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run(args: argparse.Namespace) -> int:
     from ..orchestrate import FlightError, fly
 
     cfg = run_config_from_args(args)  # validates the gait too
-    compile_notice()
     table = cfg.gait_table()
     bag = (
         Path(args.bag)
-        if args.bag
+        if args.bag is not None
         else Path("bags")
         / f"{table.name}_{cfg.reference}_{cfg.controller.decoupler}_{time.strftime('%Y%m%d-%H%M%S')}"
     )
-    progress = _Progress()
+    output_dir(bag, "--bag")  # fly checks the rest (a bag in the way) before any node starts
+    compile_notice()
+    progress = _Progress(wanted(json_output=args.json))
     try:
         result = fly(cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite,
                      watchdog_s=args.watchdog, lookahead=not args.no_pipeline,
-                     executor=args.executor, notify=progress.notice)  # fmt: skip
-    except FlightError as exc:
-        raise CliError(str(exc)) from None
+                     executor=args.executor, notify=progress.notice, layout=args.layout,
+                     real_time=args.real_time, markers_hz=args.markers)  # fmt: skip
+    except FlightError as exc:  # (the API's words for the options are the flags' here)
+        raise CliError(str(exc).replace("overwrite=True", "--overwrite")) from None
     finally:
         progress.end()
     s = result.summary()
+    last_t = (cfg.steps - 1) * cfg.dt_ns / 1e9 if result.status == "ok" else None  # a full flight
+    s["sup_error_note"] = sup_note(s.get("sup_error_m"), last_t, cfg.duration_s, cfg.sup_start_s)
     if args.json:
         print_json(s)
     else:
@@ -110,10 +139,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"{result.status}: {ev.get('steps', 0)} steps, sup e(t >= {cfg.sup_start_s:g} s) = "
               f"{'n/a' if sup is None else f'{sup:.4f} m'}, real-time factor "
               f"{'n/a' if result.rtf is None else f'{result.rtf:.2f}'}; bag {result.bag}")  # fmt: skip
+        if result.pacing:
+            p = result.pacing
+            print(
+                f"  paced at {args.real_time:g}x real time: steps began late by p50 "
+                f"{p['p50_s'] * 1e3:.2f} ms, p99 {p['p99_s'] * 1e3:.2f} ms, max {p['max_s'] * 1e3:.2f} ms"
+            )
         rss = [p["peak_rss_mb"] for p in result.processes.values() if p]
         if rss:
             print(f"  nodes: peak RSS {min(rss):.0f}-{max(rss):.0f} MB, CPU "
                   f"{sum(p['cpu_s'] for p in result.processes.values() if p):.1f} s in all")  # fmt: skip
+    sys.stdout.flush()
+    if s["sup_error_note"]:
+        note(s["sup_error_note"])
     if result.message and result.status != "ok":
         print(f"tiltrotor fly: {result.status}: {result.message}", file=sys.stderr)
     if result.status == "interrupted":

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from ..bag.reader import BagError
-from .common import CliError, positive_float, print_json
+from .common import CliError, integer, positive_float, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -17,11 +17,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ap.add_argument(
         "--rate", type=positive_float, default=1.0, help="playback speed (x real time, default 1)"
     )
-    ap.add_argument("--domain-id", type=int, default=None,
-                    help="ROS_DOMAIN_ID to publish on (default: a free one, printed)")  # fmt: skip
+    ap.add_argument("--domain-id", type=integer, default=None, metavar="N",
+                    help="ROS_DOMAIN_ID to publish on, 0-232 (default: a free one, printed)")  # fmt: skip
     ap.add_argument("--check", action="store_true",
                     help="no ROS: recompute the commands from the recorded inputs and compare")  # fmt: skip
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.set_defaults(func=run)
 
 
@@ -45,6 +45,12 @@ def run(args: argparse.Namespace) -> int:
             )
             print(f"{args.bag}: controller replay over {r.steps} steps: {verdict}")
         return 0 if r.exact else 1
+    from ..orchestrate.flight import DOMAIN_IDS
+
+    if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
+        raise CliError(
+            f"--domain-id {args.domain_id}: must be in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}"
+        )
     try:
         import rclpy  # noqa: F401
     except ImportError:

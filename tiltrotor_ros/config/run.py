@@ -22,6 +22,7 @@ from ..core.references import REFERENCES, Reference, make_reference
 from ..core.timebase import DEFAULT_DT_NS, steps_for
 from ..gaits import GAIT_NAMES, Gait, GaitTable, load_gait, load_gait_file
 from ..gaits.schedule import MAX_PERIOD_S, MIN_PERIOD_S
+from ..gaits.table import parse_gait_text
 
 MAX_STEPS = 5_000_000  # histories of ~500 bytes per step stay under ~2.5 GB
 
@@ -41,12 +42,19 @@ class RunConfig:
     duration_s: float = declared(40.0, "simulated time to fly", unit="s", gt=0.0, flag="duration",
                                  source="assumption")  # fmt: skip
     gait_file: str | None = declared(None, "a gait table file (TOML); overrides the gait", null="")
+    gait_toml: str | None = declared(None, "a gait table's TOML text (overrides gait and gait_file): "
+                                     "configurations that carry their gait, e.g. a study's",
+                                     expose=False)  # fmt: skip
     controller: ControllerConfig = declared(default_factory=ControllerConfig, doc="controller")
     vehicle: VehicleParams = declared(
         default_factory=VehicleParams, doc="plant (and the controller's model of it)"
     )
-    actuators: ActuatorParams = declared(default_factory=ActuatorParams, doc="the plant's rotors and tilt servos")
-    model_error: ModelError = declared(default_factory=ModelError, doc="what the controller's model gets wrong")
+    actuators: ActuatorParams = declared(
+        default_factory=ActuatorParams, doc="the plant's rotors and tilt servos"
+    )
+    model_error: ModelError = declared(
+        default_factory=ModelError, doc="what the controller's model gets wrong"
+    )
     integrator: str = declared("bs3", "fixed-step integrator: bs3 (the paper's ode3) or rk4",
                                choices=INTEGRATORS, source="paper")  # fmt: skip
     dt_ns: int = declared(DEFAULT_DT_NS, "simulation and control step", unit="ns", name="step_ns",
@@ -55,7 +63,9 @@ class RunConfig:
                                           ge=0.0, source="paper")  # fmt: skip
     sup_start_s: float = declared(SUP_START_S, "start of the metric's supremum, eq. (21)", unit="s",
                                   ge=0.0, flag="sup-start", source="paper")  # fmt: skip
-    limits: DivergenceLimits = declared(default_factory=DivergenceLimits, doc="when a run has diverged")
+    limits: DivergenceLimits = declared(
+        default_factory=DivergenceLimits, doc="when a run has diverged"
+    )
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -81,6 +91,8 @@ class RunConfig:
         return steps_for(self.duration_s, self.dt_ns)
 
     def gait_table(self) -> GaitTable:
+        if self.gait_toml:
+            return parse_gait_text(self.gait_toml, "gait_toml")
         return load_gait_file(self.gait_file) if self.gait_file else load_gait(self.gait)
 
     def make_gait(self) -> Gait:
@@ -106,7 +118,7 @@ def config_record(cfg: RunConfig, **extra: object) -> dict[str, Any]:
 
     d = dataclasses.asdict(cfg)
     table = cfg.gait_table()
-    d["gait_table_toml"] = Path(table.path).read_text() if table.path else ""
+    d["gait_table_toml"] = cfg.gait_toml or (Path(table.path).read_text() if table.path else "")
     d["tiltrotor_ros_version"] = __version__
     d["python"] = sys.version.split()[0]
     d.update(extra)

@@ -2,7 +2,7 @@
 
 A kernel is a plain Python function in the subset numba compiles (float64 arrays, scalars,
 tuples and the core's named tuples; no dataclasses, Optionals or other Python objects).
-``@kernel`` compiles it with numba (``njit``, cached on disk, Python's error model, no fast-math)
+``@kernel`` compiles it with numba (``njit``, cached on disk, numpy's error model, no fast-math)
 so the engine, the plant node and the controller node all run the same machine code; the typed
 adapters (``VehicleParams``, ``ControllerConfig``, ``Observation``, ...) sit on top.
 
@@ -130,7 +130,10 @@ def kernel(fn: F) -> F:
         _registered.append(fn.__module__)
     if not ENABLED:
         return fn
-    return numba.njit(cache=True, error_model="python")(fn)  # type: ignore[return-value]
+    # numpy's error model: x / 0 is inf or nan as IEEE 754 and numpy scalars have it (the twin's
+    # arithmetic), not a ZeroDivisionError out of the middle of a flight; the loop reports the
+    # non-finite state as its status. (Python's model raised for absurd inputs, e.g. K_f = 1e100.)
+    return numba.njit(cache=True, error_model="numpy")(fn)  # type: ignore[return-value]
 
 
 def registered_modules() -> tuple[str, ...]:

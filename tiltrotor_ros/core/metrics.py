@@ -96,7 +96,10 @@ def divergence(t: np.ndarray, position: np.ndarray, ref_xy: np.ndarray, orientat
     with np.errstate(invalid="ignore"):
         checks = (
             (~finite, "the state is not finite"),
-            (tilt > limits.max_tilt_deg, f"roll or pitch beyond {limits.max_tilt_deg:g} deg (flipped)"),
+            (
+                tilt > limits.max_tilt_deg,
+                f"roll or pitch beyond {limits.max_tilt_deg:g} deg (flipped)",
+            ),
             (e > limits.max_error_m, f"tracking error beyond {limits.max_error_m:g} m (lost)"),
         )
     first = None

@@ -102,7 +102,9 @@ class ModelError:
     model's parameters (the controller uses value * (1 + error); the plant the true value)."""
 
     mass_error: float = declared(0.0, "relative error of the controller's mass", gt=-1.0, le=10.0)
-    inertia_error: float = declared(0.0, "relative error of the controller's inertia", gt=-1.0, le=10.0)
+    inertia_error: float = declared(
+        0.0, "relative error of the controller's inertia", gt=-1.0, le=10.0
+    )
     kf_error: float = declared(0.0, "relative error of the controller's K_f", gt=-1.0, le=10.0)
     km_error: float = declared(0.0, "relative error of the controller's K_m", gt=-1.0, le=10.0)
 

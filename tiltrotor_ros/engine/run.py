@@ -240,6 +240,8 @@ def _result(cfg: RunConfig, hist: History, wall: float, compile_s: float) -> Run
                   compile_time_s=compile_s, flags=flags)  # fmt: skip
     r.divergence = divergence(r.t, r.position, r.ref_xy, r.orientation, cfg.limits)
     if r.divergence is None and r.steps < cfg.steps:  # the loop stopped: the state went non-finite
-        r.divergence = Divergence(r.steps - 1, float(r.t[-1]), "the state is not finite after this step")
+        r.divergence = Divergence(
+            r.steps - 1, float(r.t[-1]), "the state is not finite after this step"
+        )
     r.status = run_status(flags, r.divergence)
     return r

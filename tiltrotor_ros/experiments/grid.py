@@ -1,7 +1,8 @@
 """The paper's grid: 4 gaits (walk 1/3, run, transverse gallop 1/3, rotary gallop 1/3) x periods
 1, 2, 3 s x references (line, circle) x decouplers (conventional, modified) = 48 cells, plus the
-trot gait and the set point as extra rows. Durations **[assumption]**: line 40 s, circle 90 s (one
-revolution after t = 20 s), set point 40 s; the metric is eq. (21) after 20 s."""
+trot gait and the set point (``hover``, T = 1 s) as extra rows. Durations **[assumption]**: line
+40 s, circle 90 s (one revolution after t = 20 s), set point 40 s; the metric is eq. (21) after
+``sup_start`` (20 s, the paper's)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ import itertools
 import json
 import math
 import os
-import sys
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -19,13 +19,18 @@ from typing import Any
 
 from ..config import RunConfig
 from ..core.controller import ControllerConfig
+from ..core.metrics import SUP_START_S
 
 PAPER_GAITS = ("walk", "run", "transverse_gallop", "rotary_gallop")
+GAITS = (*PAPER_GAITS, "trot")  # what the whole grid flies: the paper's gaits and the trot row
 LABELS = {"walk": "W", "run": "R", "transverse_gallop": "TG", "rotary_gallop": "RG", "trot": "T"}
 PERIODS = (1.0, 2.0, 3.0)
-REFERENCES = ("line", "circle")
+SETPOINT_PERIODS = (1.0,)  # the set-point row flies T = 1 s only (unless periods are given)
+REFERENCES = ("line", "circle")  # the paper's
+ALL_REFERENCES = (*REFERENCES, "hover")  # and the set point
 DECOUPLERS = ("conventional", "modified")
 DURATION = {"line": 40.0, "circle": 90.0, "hover": 40.0}
+ROWS = ("paper", "trot", "setpoint")
 # The only numbers the paper gives (walk 1/3, T = 1 s, line), Section 6 [paper].
 PAPER_WALK_T1_LINE = {"conventional": 2.47, "modified": 0.19}
 
@@ -38,12 +43,18 @@ class Cell:
     decoupler: str
     row: str = "paper"  # paper | trot | setpoint
 
+    def duration(self, duration_s: float | None = None) -> float:
+        return duration_s or DURATION[self.reference]
+
     def config(
-        self, base: ControllerConfig, duration_s: float | None = None, sup_start_s: float = 20.0
+        self,
+        base: ControllerConfig,
+        duration_s: float | None = None,
+        sup_start_s: float = SUP_START_S,
     ) -> RunConfig:
         return RunConfig(
             gait=self.gait, period_s=self.period_s, reference=self.reference,
-            duration_s=duration_s or DURATION[self.reference], sup_start_s=sup_start_s,
+            duration_s=self.duration(duration_s), sup_start_s=sup_start_s,
             controller=replace(base, decoupler=self.decoupler),
         )  # fmt: skip
 
@@ -71,21 +82,56 @@ def extra_cells(decouplers: Iterable[str] = DECOUPLERS) -> list[Cell]:
     return trot + setpoint
 
 
+def select_cells(
+    gaits: Iterable[str] = GAITS,
+    periods: Iterable[float] | None = None,
+    references: Iterable[str] = ALL_REFERENCES,
+    decouplers: Iterable[str] = DECOUPLERS,
+    extra: bool = True,
+) -> list[Cell]:
+    """The cells of a selection, in the grid's order (the paper's rows, the trot row, the set
+    point row): every gait x period x reference x decoupler, where ``periods`` None means the
+    paper's 1, 2, 3 s (T = 1 s for the set point). ``extra`` False keeps the paper's cells only
+    (no trot, no set point). The defaults are the whole grid: 48 + 22 cells."""
+    gaits, references, decouplers = (
+        list(dict.fromkeys(x)) for x in (gaits, references, decouplers)
+    )
+    periods = None if periods is None else list(dict.fromkeys(float(T) for T in periods))
+    groups: dict[str, list[Cell]] = {row: [] for row in ROWS}
+    for g in gaits:
+        for ref in references:
+            row = "setpoint" if ref == "hover" else ("trot" if g == "trot" else "paper")
+            for T in (
+                periods
+                if periods is not None
+                else (SETPOINT_PERIODS if ref == "hover" else PERIODS)
+            ):
+                for d in decouplers:
+                    groups[row].append(Cell(g, float(T), ref, d, row))
+    # The paper's rows run period-major within a gait, references and decouplers inside.
+    key = {"paper": lambda c: (gaits.index(c.gait), c.period_s, references.index(c.reference)),
+           "trot": lambda c: (c.period_s, references.index(c.reference)),
+           "setpoint": lambda c: gaits.index(c.gait)}  # fmt: skip
+    cells: list[Cell] = []
+    for row in ROWS if extra else ("paper",):
+        cells += sorted(groups[row], key=key[row])  # stable: decouplers stay in their order
+    return cells
+
+
 def _run_inprocess(args: tuple[Cell, ControllerConfig, float | None, float]) -> dict[str, Any]:
     from ..engine import simulate
 
     cell, base, duration, sup_start = args
     r = simulate(cell.config(base, duration, sup_start))
     s = r.summary()
-    return _row(
-        cell, s["sup_error_m"], s["rms_error_m"], s["status"], s["scale"], r.steps, s["wall_time_s"]
-    )
+    return _row(cell, s["sup_error_m"], s["rms_error_m"], s["status"], s["scale"], r.steps, s["wall_time_s"],
+                s["duration_s"], s["sup_start_s"])  # fmt: skip
 
 
-def _row(cell: Cell, sup, rms, status, scale, steps, wall) -> dict[str, Any]:
+def _row(cell: Cell, sup, rms, status, scale, steps, wall, duration, sup_start) -> dict[str, Any]:
     return {"row": cell.row, "gait": cell.gait, "scale": scale, "period_s": cell.period_s, "reference": cell.reference,
             "decoupler": cell.decoupler, "sup_error_m": sup, "rms_error_m": rms, "status": status, "steps": steps,
-            "wall_time_s": wall}  # fmt: skip
+            "wall_time_s": wall, "duration_s": duration, "sup_start_s": sup_start}  # fmt: skip
 
 
 def _run_ros(
@@ -98,14 +144,15 @@ def _run_ros(
     r = fly(cfg, bag, overwrite=True)
     ev = r.evaluation
     return _row(cell, ev.get("sup_error_m"), ev.get("rms_error_m"), r.status, cfg.make_gait().scale,
-                ev.get("steps", 0), r.wall_time_s)  # fmt: skip
+                ev.get("steps", 0), r.wall_time_s, cfg.duration_s, cfg.sup_start_s)  # fmt: skip
 
 
 def run_grid(cells: list[Cell], engine: str = "inprocess", jobs: int | None = None,
-             base: ControllerConfig | None = None, duration: float | None = None, sup_start: float = 20.0,
+             base: ControllerConfig | None = None, duration: float | None = None, sup_start: float = SUP_START_S,
              out: Path | None = None,
              progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
-    """Fly every cell; rows in the order of ``cells``."""
+    """Fly every cell; rows in the order of ``cells``. ``progress(done, total)`` after each run
+    (in that order)."""
     base = base or ControllerConfig()
     rows: list[dict[str, Any]] = []
     if engine == "inprocess":
@@ -153,16 +200,42 @@ def _fmt(v: float | None) -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3f}"
 
 
+def sup_start_of(rows: list[dict[str, Any]]) -> float:
+    """The score's start the rows were flown with (the paper's 20 s for rows without one)."""
+    starts = {r.get("sup_start_s", SUP_START_S) for r in rows}
+    return starts.pop() if len(starts) == 1 else max(starts)
+
+
+def missing_scores(rows: list[dict[str, Any]]) -> str | None:
+    """One line saying why some cells have no score (—), or None when all have one."""
+    empty = [r for r in rows if r["sup_error_m"] is None]
+    if not empty:
+        return None
+    start = sup_start_of(rows)
+    short = [r for r in empty if r.get("duration_s") is not None and r["duration_s"] <= start]
+    parts = []
+    if short:
+        lengths = ", ".join(f"{d:g}" for d in sorted({r["duration_s"] for r in short}))
+        parts.append(f"{len(short)} run(s) last {lengths} s and the score starts at t = {start:g} s "
+                     "(--sup-start): fly longer (--duration) or lower --sup-start")  # fmt: skip
+    other = [r for r in empty if r not in short]
+    if other:
+        statuses = ", ".join(sorted({r["status"] for r in other}))
+        parts.append(f"{len(other)} run(s) ended without a finite error (status {statuses})")
+    return "— means no score: " + "; ".join(parts)
+
+
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """sup error [m] per gait x period, conventional / modified, one block per reference."""
     index = {(r["gait"], r["period_s"], r["reference"], r["decoupler"]): r for r in rows}
     lines = []
-    gaits = [g for g in (*PAPER_GAITS, "trot") if any(r["gait"] == g for r in rows)]
-    for ref in ("line", "circle", "hover"):
+    start = sup_start_of(rows) if rows else SUP_START_S
+    gaits = [g for g in GAITS if any(r["gait"] == g for r in rows)]
+    for ref in ALL_REFERENCES:
         periods = sorted({r["period_s"] for r in rows if r["reference"] == ref})
         if not periods:
             continue
-        lines.append(f"**{ref}** — sup e(t ≥ 20 s) [m], conventional / modified\n")
+        lines.append(f"**{ref}** — sup e(t ≥ {start:g} s) [m], conventional / modified\n")
         lines.append("| gait | " + " | ".join(f"T = {T:g} s" for T in periods) + " |")
         lines.append("|---|" + "---|" * len(periods))
         for g in gaits:
@@ -177,16 +250,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
             if any(cells):
                 lines.append(f"| {g.replace('_', ' ')} (1/{scale}) | " + " | ".join(cells) + " |")
         lines.append("")
+    why = missing_scores(rows)
+    if why:
+        lines.append(why + "\n")
     return "\n".join(lines)
-
-
-def progress_bar(done: int, total: int) -> None:
-    if not sys.stderr.isatty():
-        if done == total or done % 10 == 0:
-            print(f"[grid] {done}/{total} runs", file=sys.stderr, flush=True)
-        return
-    width = 30
-    n = int(width * done / total)
-    end = "\n" if done == total else ""
-    sys.stderr.write(f"\r[grid] {'#' * n}{'.' * (width - n)} {done}/{total} runs{end}")
-    sys.stderr.flush()

@@ -17,6 +17,7 @@ The waveform is periodic: after the last keyframe it returns to the first at pha
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass
@@ -136,6 +137,16 @@ def parse_gait(data: dict[str, Any], origin: str) -> GaitTable:
         alpha_deg=tuple(rows),  # type: ignore[arg-type]
         path=origin,
     )
+
+
+def parse_gait_text(text: str, origin: str) -> GaitTable:
+    """Validate a gait table given as TOML text (``origin`` names it in errors)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise _fail(origin, f"not valid TOML ({exc})") from None
+    table = parse_gait(data, origin)
+    return dataclasses.replace(table, path="")
 
 
 def load_gait_file(path: str | Path) -> GaitTable:

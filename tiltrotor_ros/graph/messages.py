@@ -89,7 +89,10 @@ def rotor_state(stamp: int, applied: Sequence[float]) -> bytes:
     rates, tilts and their rates at the stamp."""
     a = applied.tolist() if isinstance(applied, np.ndarray) else list(applied)
     speed, accel = a[APPLIED_SPEED0 : APPLIED_SPEED0 + 4], a[APPLIED_ACCEL0 : APPLIED_ACCEL0 + 4]
-    tilt, rate = a[APPLIED_TILT0 : APPLIED_TILT0 + 4], a[APPLIED_TILT_RATE0 : APPLIED_TILT_RATE0 + 4]
+    tilt, rate = (
+        a[APPLIED_TILT0 : APPLIED_TILT0 + 4],
+        a[APPLIED_TILT_RATE0 : APPLIED_TILT_RATE0 + 4],
+    )
     return M.rotor_state(stamp, speed, accel, tilt, rate)
 
 

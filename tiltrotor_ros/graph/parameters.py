@@ -37,6 +37,9 @@ class PlantOptions:
     startup_timeout_s: float = declared(
         60.0, "wall time to wait for the peers to appear", unit="s", gt=0.0
     )
+    markers_hz: float = declared(0.0, "publish the vehicle's 3D markers (vehicle_markers) this often, "
+                                 "in simulated time, with the reference (0: not at all)", unit="Hz",
+                                 ge=0.0, le=1000.0)  # fmt: skip
     real_time_factor: float = declared(0.0, "pace the steps to this multiple of the wall clock (1: real "
                                        "time, for live viewing and hardware in the loop; 0: as fast as "
                                        "possible)", ge=0.0, le=1000.0)  # fmt: skip
@@ -101,8 +104,9 @@ _CONTROLLER = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "controller
 
 # Each node: (the RunConfig leaves it takes, its options class).
 NODES: dict[str, tuple[tuple[str, ...], type | None]] = {
-    "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", *_VEHICLE, *_ACTUATORS),
-                 PlantOptions),
+    # (The plant's reference only draws the reference in its 3D markers.)
+    "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", "reference", *_VEHICLE,
+                  *_ACTUATORS), PlantOptions),
     "gait_scheduler": (("step_ns", "gait", "gait_file", "period_s", "scale"), TimeOnlyOptions),
     "reference_generator": (("step_ns", "reference"), TimeOnlyOptions),
     # The controller's vehicle is its model of the plant: RunConfig.controller_vehicle.
@@ -174,7 +178,11 @@ def from_run_config(
     spin = SpinOptions(
         PIPELINED_BATCH_S if lookahead else 0.0, PIPELINED_NICENESS if lookahead else 0
     )
-    time_only = TimeOnlyOptions(PIPELINED_LOOKAHEAD_STEPS if lookahead else 0, cfg.steps, spin)
+    # The plant owns the flight's length; the time-only nodes need it only to stop looking ahead
+    # at the last step, so without lookahead they are unbounded and learn the end from the graph.
+    time_only = TimeOnlyOptions(
+        PIPELINED_LOOKAHEAD_STEPS if lookahead else 0, cfg.steps if lookahead else 0, spin
+    )
     options = {
         "sim_node": PlantOptions(**({"peers": ",".join(peers)} if peers is not None else {})),
         "gait_scheduler": time_only,

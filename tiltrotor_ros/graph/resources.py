@@ -32,7 +32,10 @@ def peak_rss_kb() -> int:
 def usage() -> dict[str, float]:
     """{"cpu_s": user + system CPU seconds, "peak_rss_mb": the high-water mark} of this process."""
     ru = resource.getrusage(resource.RUSAGE_SELF)
-    return {"cpu_s": round(ru.ru_utime + ru.ru_stime, 3), "peak_rss_mb": round(peak_rss_kb() / 1024, 1)}
+    return {
+        "cpu_s": round(ru.ru_utime + ru.ru_stime, 3),
+        "peak_rss_mb": round(peak_rss_kb() / 1024, 1),
+    }
 
 
 def report_line() -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -114,6 +115,11 @@ def run_node(
     return run_nodes({"": factory}, None if spin is None else (lambda nodes: spin(nodes[0])), args)
 
 
+def _ignore_stop_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def run_nodes(
     factories: dict[str, Callable[[], Node]] | Callable[[], dict[str, Callable[[], Node]]],
     spin: Callable[[list[Node]], int] | None = None,
@@ -141,14 +147,19 @@ def run_nodes(
             try:
                 nodes.append(factory())
             except (ValueError, TypeError) as exc:  # a parameter value the core refuses
-                raise NodeFailure(f"bad parameters{f' of {name}' if name else ''}: {exc}", EXIT_BAD_INPUT) from None
+                raise NodeFailure(
+                    f"bad parameters{f' of {name}' if name else ''}: {exc}", EXIT_BAD_INPUT
+                ) from None
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
         name = profile_name or nodes[0].get_name()
         code = _profiled(lambda: spin(nodes) if spin else (executor.spin() or EXIT_OK), name)
     except NodeFailure as exc:
-        who = next((n for n in nodes if n.get_name() == getattr(exc, "node", None)), nodes[-1] if nodes else None)
+        who = next(
+            (n for n in nodes if n.get_name() == getattr(exc, "node", None)),
+            nodes[-1] if nodes else None,
+        )
         if who is not None:
             who.get_logger().error(str(exc))
         else:
@@ -160,6 +171,9 @@ def run_nodes(
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
     finally:
+        # Shutting down: a second SIGINT or SIGTERM (a user's second Ctrl-C, the supervisor's
+        # staged stop, the parent-death signal) must not interrupt a recorder finalizing its bag.
+        _ignore_stop_signals()
         for node in reversed(nodes):
             close = getattr(node, "close", None)
             if close:
@@ -167,6 +181,7 @@ def run_nodes(
             with contextlib.suppress(Exception):  # already destroyed by the spin
                 node.destroy_node()
         rclpy.try_shutdown()
+        _ignore_stop_signals()  # rclpy's shutdown puts back the handlers it found at init
         # CPU time and peak memory, for the orchestrator's FlightResult.processes
         status.report("resources", **resources.usage())
         print(resources.report_line(), file=sys.stderr, flush=True)
@@ -203,7 +218,9 @@ class PlantWatch:
     keep serving, as ROS nodes do: they log it once and reset their per-flight state
     (``on_gone``), ready for the next flight; the recorder finalizes its bag (``gone_for``)."""
 
-    def __init__(self, node: Node, on_gone: Callable[[], None] | None = None, period_s: float = 1.0) -> None:
+    def __init__(
+        self, node: Node, on_gone: Callable[[], None] | None = None, period_s: float = 1.0
+    ) -> None:
         self.node = node
         self.on_gone = on_gone
         self.seen = False

@@ -77,7 +77,9 @@ class Controller(Node):
         elif len(self.pending) > MAX_PENDING:
             oldest = min(self.pending)
             del self.pending[oldest]
-            self.get_logger().warning(f"dropped stamp {oldest} ns: more than {MAX_PENDING} steps pending")
+            self.get_logger().warning(
+                f"dropped stamp {oldest} ns: more than {MAX_PENDING} steps pending"
+            )
 
     def step(self, stamp: int, box: dict[str, bytes]) -> None:
         _, alpha, rate = M.decode_tilt_setpoint(box[C.TILT_SETPOINT])

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import signal
 import time
+from collections.abc import Callable
 
 from rclpy.node import Node
 
@@ -46,16 +47,21 @@ class Recorder(Node):
                                         run_metadata=meta)  # fmt: skip
         except (BagExistsError, OSError) as exc:
             raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
-        for t in C.TOPICS:
+        for t in C.ALL_TOPICS:
             topic = C.resolve(t.name, self.get_namespace())
+            read = M.stamp_reader(t.type)
             contract_subscription(
-                self, t.name, lambda data, topic=topic: self.on_message(topic, data)
+                self,
+                t.name,
+                lambda data, topic=topic, read=read: self.on_message(topic, data, read),
             )
         self.get_logger().info(f"recording {len(C.TOPICS)} topics to {self.bag.path}")
 
-    def on_message(self, topic: str, data: bytes) -> None:
+    def on_message(
+        self, topic: str, data: bytes, stamp_of: Callable[[bytes], int] = M.stamp_of
+    ) -> None:
         try:
-            stamp = M.stamp_of(data)
+            stamp = stamp_of(data)
         except CdrError:
             self.get_logger().warning(f"dropped an undecodable message on {topic}")
             return

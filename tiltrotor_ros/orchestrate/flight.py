@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from msgs_schema import contract as C
 from msgs_schema.contract import DEFAULT_NAMESPACE
 
 from ..config import RunConfig, config_record
@@ -133,7 +134,9 @@ def prepare_bag(bag: Path, overwrite: bool) -> None:
     if not any(bag.iterdir()):
         return
     if not overwrite:
-        raise FlightError(f"{bag}: bag directory exists and is not empty (use another --bag or --overwrite)")
+        raise FlightError(
+            f"{bag}: bag directory exists and is not empty (use another --bag or --overwrite)"
+        )
     if not is_bag_dir(bag):
         raise FlightError(f"{bag}: not a bag (files other than metadata.yaml and *.mcap); "
                           "--overwrite only replaces bags")  # fmt: skip
@@ -142,11 +145,15 @@ def prepare_bag(bag: Path, overwrite: bool) -> None:
 
 def lease_domain(domain_id: int | None) -> DomainLease:
     if domain_id is not None and domain_id not in DOMAIN_IDS:
-        raise FlightError(f"ROS domain id {domain_id}: must be in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}")
+        raise FlightError(
+            f"ROS domain id {domain_id}: must be in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}"
+        )
     try:
         return DomainLease(domain_id).__enter__()
     except RuntimeError as exc:
-        raise FlightError(f"{exc}: flights lease their own domain so that two never hear each other") from None
+        raise FlightError(
+            f"{exc}: flights lease their own domain so that two never hear each other"
+        ) from None
 
 
 class _Interrupts:
@@ -187,6 +194,7 @@ def fly(
     notify: Callable[[str], None] | None = None,
     layout: str = "process",
     real_time: float = 0.0,
+    markers_hz: float = 0.0,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
@@ -198,6 +206,7 @@ def fly(
     ``process`` (a process per node, the default: one node's crash cannot take the others down)
     or ``container`` (all five in one process, ``composition.container``: faster, the same
     bag). ``real_time`` > 0 paces the plant to that multiple of the wall clock (1.0: real time).
+    ``markers_hz`` > 0 adds the vehicle's 3D markers (``vehicle_markers``) at that rate.
     Raises FlightError for problems before any node starts (bag in the way, no free domain)."""
     if executor is not None and executor not in EXECUTORS:
         raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
@@ -222,6 +231,7 @@ def fly(
     node_params["recorder"]["plant_gone_s"] = PLANT_GONE_S
     node_params["sim_node"]["watchdog_timeout_s"] = float(watchdog_s)
     node_params["sim_node"]["real_time_factor"] = float(real_time)
+    node_params["sim_node"]["markers_hz"] = float(markers_hz)
     if layout == CONTAINER:
         node_params[CONTAINER] = {"nodes": ",".join(START_ORDER)}
     children = (CONTAINER,) if layout == CONTAINER else START_ORDER
@@ -284,7 +294,7 @@ def fly(
         message=failure, logs=str(logdir), processes=processes, compile_time_s=compile_s,
         layout=layout, pacing=sim.get("pacing"),
     )  # fmt: skip
-    _finish_bag(result, bag, cfg, params_file, evaluate_bag)
+    _finish_bag(result, bag, cfg, params_file, evaluate_bag, namespace)
     return result
 
 
@@ -305,7 +315,11 @@ def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
             return "interrupted"
         code = plant.returncode
         if code is not None:
-            return "" if code == 0 else f"{plant_host} failed ({describe(code)}): {plant.last_problem()}"
+            return (
+                ""
+                if code == 0
+                else f"{plant_host} failed ({describe(code)}): {plant.last_problem()}"
+            )
         # The recorder may finish by itself (exit 0) once the plant is gone.
         for c in sup.ended():
             if c.name != plant_host and not (c.name == "recorder" and c.returncode == 0):
@@ -316,14 +330,17 @@ def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
 def _wait_for_recorder(sup: Supervisor, bag: Path) -> None:
     """Wait for the recorder to finish by itself, as long as its bag keeps growing."""
     last, since = -1, time.monotonic()
-    while sup.children["recorder"].returncode is None and time.monotonic() - since < RECORDER_STALL_S:
+    while (
+        sup.children["recorder"].returncode is None and time.monotonic() - since < RECORDER_STALL_S
+    ):
         size = sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.is_dir() else 0
         if size != last:
             last, since = size, time.monotonic()
         sup.wait("recorder", 0.5)
 
 
-def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Path, evaluate_bag: bool) -> None:
+def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Path, evaluate_bag: bool,
+                namespace: str) -> None:  # fmt: skip
     """Recover a bag the recorder could not finalize, keep the parameters beside it, evaluate it
     and hold the flight to it: a short bag is a failure, a diverged run is called so."""
     if not (bag.is_dir() and list(bag.glob("*.mcap"))):
@@ -333,7 +350,9 @@ def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Pa
     if needs_recovery(bag):  # the recorder died: keep what it wrote, readable by any tool
         try:
             recover(bag)
-            result.message = (result.message + "; " if result.message else "") + "bag recovered up to the failure"
+            result.message = (
+                result.message + "; " if result.message else ""
+            ) + "bag recovered up to the failure"
         except Exception as exc:
             result.message += f"; bag recovery failed: {exc}"
     shutil.copy(params_file, bag / "run_params.yaml")
@@ -353,13 +372,17 @@ def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Pa
         return
     if result.status != "ok":
         return
-    short = {t: n for t, n in flight.counts.items() if n != cfg.steps}
+    optional = {C.resolve(t.name, namespace) for t in C.OPTIONAL_TOPICS}
+    short = {t: n for t, n in flight.counts.items() if n != cfg.steps and t not in optional}
     if short or result.steps != cfg.steps:  # never silent
         result.status = "failed"
         result.message = f"the bag is incomplete ({cfg.steps} steps flown): " + (
-            ", ".join(f"{t} {n}" for t, n in sorted(short.items())) or f"{result.steps} steps of odom"
+            ", ".join(f"{t} {n}" for t, n in sorted(short.items()))
+            or f"{result.steps} steps of odom"
         )
     elif result.evaluation.get("status") == "diverged":
         result.status = "diverged"
         d = result.evaluation.get("divergence") or {}
-        result.message = f"diverged at t = {d.get('t_s', float('nan')):.3f} s: {d.get('reason', '')}"
+        result.message = (
+            f"diverged at t = {d.get('t_s', float('nan')):.3f} s: {d.get('reason', '')}"
+        )

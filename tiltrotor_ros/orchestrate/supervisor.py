@@ -141,7 +141,9 @@ class Supervisor:
             return self.children[name].proc.wait(timeout=timeout)
         return None
 
-    def stop(self, stages: Iterable[Iterable[str]], grace: tuple[float, float] = STOP_GRACE_S) -> dict[str, int | None]:
+    def stop(
+        self, stages: Iterable[Iterable[str]], grace: tuple[float, float] = STOP_GRACE_S
+    ) -> dict[str, int | None]:
         """Stop the children stage by stage (the names of a stage together): SIGINT, then
         SIGTERM after ``grace[0]``, SIGKILL after ``grace[1]`` more (a stopped process is
         continued first). Returns exit codes."""
@@ -157,7 +159,11 @@ class Supervisor:
 
 
 def _stop(procs: list[subprocess.Popen], grace: tuple[float, float]) -> None:
-    for sig, wait_s in ((signal.SIGINT, grace[0]), (signal.SIGTERM, grace[1]), (signal.SIGKILL, 5.0)):
+    for sig, wait_s in (
+        (signal.SIGINT, grace[0]),
+        (signal.SIGTERM, grace[1]),
+        (signal.SIGKILL, 5.0),
+    ):
         running = [p for p in procs if p.poll() is None]
         if not running:
             return
