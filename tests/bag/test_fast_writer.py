@@ -423,7 +423,8 @@ def test_nan_and_negative_zero_in_histories_survive_both_paths(short_run, tmp_pa
 @given(st.data())
 def test_batch_mcap_writer_writes_what_the_mcap_writer_writes(data):
     """Random calls (messages of random sizes on random channels at random log times, one by one
-    or in blocks, metadata in between) give the library's bytes, with and without threads."""
+    or in blocks, mixed, metadata in between, a channel registered mid-stream) give the library's
+    bytes, with and without threads."""
     chunk_size = data.draw(st.sampled_from([1, 64, 500, 4096, 1 << 20]))
     n_channels = data.draw(st.integers(1, 4))
     calls = data.draw(st.lists(st.one_of(
@@ -432,7 +433,11 @@ def test_batch_mcap_writer_writes_what_the_mcap_writer_writes(data):
                                             max_size=30)),
         st.tuples(st.just("meta"), st.text(max_size=5)),
     ), max_size=8))  # fmt: skip
-    batch = data.draw(st.booleans())
+    # ours: each call one message at a time (the recorder) or as one block (the engine)
+    batch = data.draw(st.lists(st.booleans(), min_size=len(calls), max_size=len(calls)))
+    # a channel registered mid-flight (the optional markers topic, with its first message); the
+    # last channel's messages after it go to it
+    late = data.draw(st.integers(0, len(calls)))
     outs = []
     for kind in ("library", 0, 2):
         stream = io.BytesIO()
@@ -442,10 +447,14 @@ def test_batch_mcap_writer_writes_what_the_mcap_writer_writes(data):
         sid = w.register_schema("s", "ros2msg", b"int32 x")
         for c in range(n_channels):
             w.register_channel(f"/t{c}", "cdr", sid, {"k": str(c)})
-        for what, arg in calls:
+        for i, (what, arg) in enumerate(calls):
+            if i == late:
+                w.register_channel("/late", "cdr", sid, {})
+            if i >= late and what == "msgs":
+                arg = [(n_channels + 1 if a[0] == n_channels else a[0], *a[1:]) for a in arg]
             if what == "meta":
                 w.add_metadata("m", {"v": arg})
-            elif kind == "library" or not batch:
+            elif kind == "library" or not batch[i]:
                 for cid, t, payload, seq in arg:
                     w.add_message(cid, log_time=t, data=payload, publish_time=t + 1, sequence=seq)
             elif arg:

@@ -45,7 +45,10 @@ def test_kill_9_of_fly_ends_every_node_within_2_s_and_finalizes_the_bag(tmp_path
     p = subprocess.Popen([*CLI, "fly", "--duration", "60", "--bag", str(bag)], env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
     assert wait_until(lambda: len(list(bag.glob("*.mcap"))) == 1 and len(_children(p.pid)) == 5, 90)
-    time.sleep(3.0)  # flying
+    # flying: a first chunk (1 MiB, ~2.4 s of flight) is on disk; not a fixed sleep, which on a
+    # loaded machine can end before the first step
+    assert wait_until(lambda: next(bag.glob("*.mcap")).stat().st_size > 100_000, 90)
+    time.sleep(0.5)
     nodes = _children(p.pid)
     p.kill()
     p.wait()
@@ -62,7 +65,9 @@ def test_signals_during_the_recorders_shutdown_do_not_leave_its_bag_unfinalized(
     tmp_path, start_node
 ):
     """Reported (a full test run): after SIGKILL of fly, a second SIGTERM reached the recorder while
-    it closed its bag and the KeyboardInterrupt it raised left the bag without its summary."""
+    it closed its bag and the KeyboardInterrupt it raised left the bag without its summary. And
+    (a later full run, 3 of 8 runs of this test): one arriving between the first KeyboardInterrupt
+    and the shutdown's ignoring of stop signals escaped ``run_nodes``; the handler now fires once."""
     bag = tmp_path / "bag"
     recorder = start_node("recorder", bag=str(bag))
     assert wait_until(lambda: any(bag.glob("*.mcap")), 60)

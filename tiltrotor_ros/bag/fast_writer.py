@@ -158,6 +158,9 @@ class BatchMcapWriter:
         self._chunk_len = 0
         self._chunk_messages = 0
         self._chunk_entries: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        # add_message's index entries (channel, log time, offset), kept as Python lists until
+        # the chunk closes or a block arrives (one message at a time: numpy would cost more)
+        self._single: tuple[list[int], list[int], list[int]] = ([], [], [])
         self._chunk_start = 0
         self._chunk_end = 0
 
@@ -198,6 +201,7 @@ class BatchMcapWriter:
     def _message_indexes(self) -> list[tuple[int, bytes]]:
         """The open chunk's message index records: one per channel, in order of the channel's
         first message in the chunk."""
+        self._flush_single()
         e = self._chunk_entries
         cids = np.concatenate([x[0] for x in e]) if len(e) > 1 else e[0][0]
         logs = np.concatenate([x[1] for x in e]) if len(e) > 1 else e[0][1]
@@ -257,10 +261,43 @@ class BatchMcapWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:  # fmt: skip
+        """One message, as ``add_records`` of one record would add it (the recorder's path: a
+        few microseconds, no numpy)."""
+        if channel_id not in self._channels:
+            raise ValueError(f"records on unregistered channels {[channel_id]}")
+        if not 0 <= log_time <= _U64_MAX:
+            raise ValueError("log times must be unsigned 64-bit nanoseconds")
         rec = _MESSAGE.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id, sequence,
-                            log_time, publish_time) + bytes(data)  # fmt: skip
-        self.add_records(np.frombuffer(rec, dtype=np.uint8), np.array([len(rec)]),
-                         np.array([channel_id]), np.array([log_time], dtype=np.uint64))  # fmt: skip
+                            log_time, publish_time) + (data if type(data) is bytes else bytes(data))  # fmt: skip
+        if self._message_count == 0 or log_time < self._start_time:
+            self._start_time = log_time
+        if log_time > self._end_time:
+            self._end_time = log_time
+        self._message_count += 1
+        self._channel_counts[channel_id] = self._channel_counts.get(channel_id, 0) + 1
+        if self._chunk_messages == 0:
+            self._chunk_start, self._chunk_end = log_time, log_time
+        else:
+            self._chunk_start = min(self._chunk_start, log_time)
+            self._chunk_end = max(self._chunk_end, log_time)
+        cids, logs, offs = self._single
+        cids.append(channel_id)
+        logs.append(log_time)
+        offs.append(self._chunk_len)
+        self._pieces.append(rec)
+        self._chunk_len += len(rec)
+        self._chunk_messages += 1
+        if self._chunk_len > self._chunk_size:  # closed after the record that passes the size
+            self._finalize_chunk()
+
+    def _flush_single(self) -> None:
+        """add_message's entries into the chunk's index entries, in order."""
+        cids, logs, offs = self._single
+        if cids:
+            self._chunk_entries.append((np.array(cids, dtype=np.uint16),
+                                        np.array(logs, dtype=np.uint64),
+                                        np.array(offs, dtype=np.uint64)))  # fmt: skip
+            self._single = ([], [], [])
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self._drain()  # after every closed chunk, before the open one (as the library)
@@ -319,6 +356,7 @@ class BatchMcapWriter:
 
     def _take(self, flat: np.ndarray, s: int, e: int, rel: np.ndarray, cids: np.ndarray,
               logs: np.ndarray) -> None:  # fmt: skip
+        self._flush_single()
         lo, hi = int(logs.min()), int(logs.max())
         if self._chunk_messages == 0:
             self._chunk_start, self._chunk_end = lo, max(0, hi)

@@ -8,9 +8,10 @@ Memory stays bounded: messages go to the current chunk (``chunk_size`` bytes) an
 with it; only per-channel counts and the chunk index grow with the flight.
 
 Two MCAP back ends, one file layout: by default the mcap library's ``Writer`` (message by
-message: the recorder node); with ``fast=True`` our ``fast_writer.BatchMcapWriter``, which
-writes the same bytes for the same messages but also takes many steps of messages at once
-(``write_steps``: framed with numpy, the in-process engine's bags at engine speed).
+message; the reference the tests hold the other to); with ``fast=True`` our
+``fast_writer.BatchMcapWriter``, which writes the same bytes for the same messages, a message in
+a few microseconds (the recorder node) or many steps of messages at once (``write_steps``: framed
+with numpy, the in-process engine's bags at engine speed).
 """
 
 from __future__ import annotations
@@ -90,6 +91,9 @@ class BagWriter:
     chunk_size: int = 1 << 20
     run_metadata: dict[str, str] = field(default_factory=dict)
     fast: bool = False  # the batch MCAP back end (same file layout; see write_steps)
+    # with ``fast``: threads that compress closed chunks (None: two when there are two CPUs;
+    # 0: in the writing thread, each chunk on disk as soon as it closes, as the library does)
+    compress_threads: int | None = None
     _channels: dict[str, _Channel] = field(default_factory=dict)
     _first: int | None = None
     _last: int = 0
@@ -98,7 +102,7 @@ class BagWriter:
     @classmethod
     def create(cls, path: str | Path, namespace: str = C.DEFAULT_NAMESPACE, overwrite: bool = False,
                chunk_size: int = 1 << 20, run_metadata: dict[str, str] | None = None,
-               fast: bool = False) -> BagWriter:  # fmt: skip
+               fast: bool = False, compress_threads: int | None = None) -> BagWriter:  # fmt: skip
         p = Path(path)
         if p.exists() and any(p.iterdir()) and not overwrite:
             raise BagExistsError(
@@ -113,6 +117,7 @@ class BagWriter:
             chunk_size=chunk_size,
             run_metadata=dict(run_metadata or {}),
             fast=fast,
+            compress_threads=compress_threads,
         )
         w._open()
         return w
@@ -125,7 +130,9 @@ class BagWriter:
         self._stream = open(self.mcap_path, "wb")  # noqa: SIM115 - closed in close()
         self._writer: Writer | BatchMcapWriter
         if self.fast:
-            self._writer = BatchMcapWriter(self._stream, chunk_size=self.chunk_size)
+            self._writer = BatchMcapWriter(
+                self._stream, chunk_size=self.chunk_size, threads=self.compress_threads
+            )
         else:
             self._writer = Writer(
                 self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD

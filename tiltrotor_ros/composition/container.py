@@ -13,7 +13,6 @@ the others down (it is ``fly``'s default); pick the container for speed.
 
 from __future__ import annotations
 
-import signal
 from collections.abc import Callable
 
 import rclpy
@@ -21,7 +20,7 @@ from rclpy.node import Node
 
 from sim_node.node import SimNode
 
-from ..nodes.common import EXIT_BAD_INPUT, EXIT_OK, NodeFailure, run_nodes
+from ..nodes.common import EXIT_BAD_INPUT, EXIT_OK, NodeFailure, run_nodes, stop_once_on_sigterm
 from ..nodes.controller import Controller
 from ..nodes.gait_scheduler import GaitScheduler
 from ..nodes.recorder import Recorder
@@ -64,10 +63,7 @@ def factories() -> dict[str, Callable[[], Node]]:
 def spin(nodes: list[Node]) -> int:
     """The plant's flight (its waits spin the shared executor), then the recorder's finish."""
 
-    def on_term(signum, frame):  # SIGTERM finalizes like SIGINT
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, on_term)
+    stop_once_on_sigterm()
     by_name = {n.get_name(): n for n in nodes}
     executor = nodes[0].executor
     plant, recorder = by_name.get("sim_node"), by_name.get("recorder")

@@ -115,6 +115,43 @@ def run_node(
     return run_nodes({"": factory}, None if spin is None else (lambda nodes: spin(nodes[0])), args)
 
 
+class StopFlag:
+    """Set by SIGTERM (``stop_on_sigterm``); a spin loop that checks it ends at its next turn."""
+
+    def __init__(self) -> None:
+        self.signum = 0
+
+    def __bool__(self) -> bool:
+        return self.signum != 0
+
+
+def stop_on_sigterm() -> StopFlag:
+    """SIGTERM ends the node like SIGINT, without an exception: the handler only sets the flag,
+    so no write is cut in the middle (the recorder's), and any number of them is harmless."""
+    flag = StopFlag()
+
+    def on_term(signum: int, frame: Any) -> None:
+        flag.signum = signum
+
+    signal.signal(signal.SIGTERM, on_term)
+    return flag
+
+
+def stop_once_on_sigterm() -> None:
+    """For a loop that cannot check a flag (the container's flight): the first SIGTERM raises
+    KeyboardInterrupt in the main thread; any later one (a storm, the supervisor's staged stop,
+    the parent-death signal) does nothing, so none can interrupt the shutdown before it ignores
+    stop signals (``run_nodes``)."""
+    fired: list[int] = []
+
+    def on_term(signum: int, frame: Any) -> None:
+        if not fired:
+            fired.append(signum)
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+
+
 def _ignore_stop_signals() -> None:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)

@@ -9,7 +9,6 @@ it has.
 
 from __future__ import annotations
 
-import signal
 import time
 from collections.abc import Callable
 
@@ -29,6 +28,7 @@ from .common import (
     contract_subscription,
     declare_parameters,
     run_node,
+    stop_on_sigterm,
 )
 
 
@@ -43,8 +43,10 @@ class Recorder(Node):
         self.last_message = time.monotonic()
         meta = {"run_config": o.run_config} if o.run_config else {}
         try:
+            # Our MCAP back end (the library's file, byte for byte; a message in a few µs, not
+            # ~15), compressing in this thread so each chunk is on disk as soon as it closes.
             self.bag = BagWriter.create(o.bag, namespace=self.get_namespace(), chunk_size=o.chunk_size,
-                                        run_metadata=meta)  # fmt: skip
+                                        run_metadata=meta, fast=True, compress_threads=0)  # fmt: skip
         except (BagExistsError, OSError) as exc:
             raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
         for t in C.ALL_TOPICS:
@@ -82,13 +84,10 @@ class Recorder(Node):
 
 
 def _spin(node: Recorder) -> int:
-    def on_term(signum, frame):  # SIGTERM finalizes like SIGINT
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, on_term)
+    stop = stop_on_sigterm()  # SIGTERM (also sent when the supervisor dies) finalizes like SIGINT
     # Off the lockstep's critical path: wake at most every batch_period_s and take what has
     # arrived (reliable keep-all queues hold it), instead of waking once per message.
-    return node.batching.spin(node, done=node.done)
+    return node.batching.spin(node, done=lambda: bool(stop) or node.done())
 
 
 def main(args: list[str] | None = None) -> int:
