@@ -10,7 +10,6 @@ library, from the undamaged bag."""
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import logging
@@ -38,9 +37,10 @@ from tiltrotor_ros.bag import reader
 from tiltrotor_ros.bag.engine_bag import write_history
 from tiltrotor_ros.bag.reader import BagError, read_flight
 from tiltrotor_ros.bag.writer import BagWriter
-from tiltrotor_ros.cli.main import main
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.engine.run import simulate
+
+from ..cli._util import run_main
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "bags" / "sample_trot_line_3s"
@@ -119,18 +119,6 @@ def odom_steps(block: Block, odom: int) -> int:
 def cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "tiltrotor_ros.cli.main", *args],
                           capture_output=True, text=True, timeout=120)  # fmt: skip
-
-
-def run_main(*args: str) -> tuple[int, str, str]:
-    """``tiltrotor ARGS`` in this process: (exit status, stdout, stderr). An exception escaping
-    ``main`` is what a user would see as a traceback: it propagates."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main(list(args))
-        except SystemExit as exc:  # argparse
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
 
 
 # ---- one damaged chunk ------------------------------------------------------------------------

@@ -20,18 +20,9 @@ from msgs_schema import messages as M
 
 from ..config import RunConfig, config_record
 from ..core import controller as ctl
-from ..core.plant import (
-    APPLIED_ACCEL0,
-    APPLIED_SPEED0,
-    APPLIED_TILT0,
-    APPLIED_TILT_RATE0,
-    OBS_POS0,
-    OBS_QUAT0,
-    OBS_RATES0,
-    OBS_VEL0,
-)
 from ..core.timebase import stamp_of_step
 from ..engine.run import History, RunResult, simulate
+from ..graph import messages as G
 from ..graph.markers import reference_path, vehicle_markers
 from ..graph.messages import step_messages
 from .writer import BagWriter
@@ -99,15 +90,13 @@ def status_columns(control: np.ndarray) -> np.ndarray:
     status = control[:, ctl.OUT_STATUS]
     if not np.all(np.isfinite(status)):
         raise ValueError("cannot convert float NaN to integer")  # as int() in status_values
-    bits = status.astype(np.int64)
     out = np.empty((len(control), len(C.STATUS_FIELDS)))
-    out[:, 0:3] = control[:, ctl.OUT_DET : ctl.OUT_STATUS + 1]  # det, det_normalized, status
-    out[:, 3] = np.where(bits & ctl.SINGULAR, 1.0, 0.0)
-    out[:, 4:7] = control[:, ctl.OUT_ATT0 : ctl.OUT_ATT0 + 3]
-    out[:, 7] = control[:, ctl.OUT_Z_REF]
-    out[:, 8:10] = control[:, ctl.OUT_LATERAL0 : ctl.OUT_LATERAL0 + 2]
-    out[:, 10:12] = control[:, ctl.OUT_ACCEL_CMD0 : ctl.OUT_ACCEL_CMD0 + 2]
+    out[:, _OTHER_STATUS] = control[:, G.STATUS_COLUMNS]
+    out[:, G.STATUS_SINGULAR_AT] = np.where(status.astype(np.int64) & ctl.SINGULAR, 1.0, 0.0)
     return out
+
+
+_OTHER_STATUS = [i for i in range(len(C.STATUS_FIELDS)) if i != G.STATUS_SINGULAR_AT]
 
 
 def encode_steps(stamps: np.ndarray, h: History, lo: int, hi: int, out: list[np.ndarray]) -> None:
@@ -117,17 +106,12 @@ def encode_steps(stamps: np.ndarray, h: History, lo: int, hi: int, out: list[np.
     obs, ctrl, app = h.obs[lo:hi], h.control[lo:hi], h.applied[lo:hi]
     clock, odom, tilt, ref, cmd, status, state = out
     M.batch.clock(s, out=clock)
-    M.batch.odom(s, obs[:, OBS_POS0 : OBS_POS0 + 3], obs[:, OBS_QUAT0 : OBS_QUAT0 + 4],
-                 obs[:, OBS_VEL0 : OBS_VEL0 + 3], obs[:, OBS_RATES0 : OBS_RATES0 + 3], out=odom)  # fmt: skip
+    M.batch.odom(s, *(obs[:, f] for f in G.ODOM_FIELDS), out=odom)
     M.batch.tilt_setpoint(s, h.tilt[lo:hi], h.tilt_rate[lo:hi], out=tilt)
     M.batch.reference(s, h.reference[lo:hi], out=ref)
-    M.batch.rotor_cmd(s, ctrl[:, ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4],
-                      ctrl[:, ctl.OUT_ACCEL0 : ctl.OUT_ACCEL0 + 4], out=cmd)  # fmt: skip
+    M.batch.rotor_cmd(s, *(ctrl[:, f] for f in G.ROTOR_CMD_FIELDS), out=cmd)
     M.batch.controller_status(s, status_columns(ctrl), out=status)
-    M.batch.rotor_state(s, app[:, APPLIED_SPEED0 : APPLIED_SPEED0 + 4],
-                        app[:, APPLIED_ACCEL0 : APPLIED_ACCEL0 + 4],
-                        app[:, APPLIED_TILT0 : APPLIED_TILT0 + 4],
-                        app[:, APPLIED_TILT_RATE0 : APPLIED_TILT_RATE0 + 4], out=state)  # fmt: skip
+    M.batch.rotor_state(s, *(app[:, f] for f in G.ROTOR_STATE_FIELDS), out=state)
 
 
 def history_messages(result: RunResult) -> list[tuple[str, np.ndarray]]:

@@ -9,6 +9,7 @@ output of ``core.controller`` (``OUT_*``), the reference [4, 4] of ``core.refere
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import itemgetter
 
 import numpy as np
 
@@ -29,16 +30,40 @@ from ..core.plant import (
 )
 from ..core.references import Reference, RefSample
 
+# Which parts of the core's vectors fill each message's fields, in the encoders' argument order:
+# written once for the per-message encoders below and the batch ones of ``bag.engine_bag``.
+ODOM_FIELDS = (  # of an observation vector: position, orientation (w, x, y, z), twist (body)
+    slice(OBS_POS0, OBS_POS0 + 3), slice(OBS_QUAT0, OBS_QUAT0 + 4),
+    slice(OBS_VEL0, OBS_VEL0 + 3), slice(OBS_RATES0, OBS_RATES0 + 3),
+)  # fmt: skip
+ROTOR_CMD_FIELDS = (  # of a controller output: rotor speeds, their rates
+    slice(ctl.OUT_CMD0, ctl.OUT_CMD0 + 4), slice(ctl.OUT_ACCEL0, ctl.OUT_ACCEL0 + 4),
+)  # fmt: skip
+ROTOR_STATE_FIELDS = (  # of an applied vector: speeds, their rates, tilts, their rates
+    slice(APPLIED_SPEED0, APPLIED_SPEED0 + 4), slice(APPLIED_ACCEL0, APPLIED_ACCEL0 + 4),
+    slice(APPLIED_TILT0, APPLIED_TILT0 + 4), slice(APPLIED_TILT_RATE0, APPLIED_TILT_RATE0 + 4),
+)  # fmt: skip
+# controller_status (``contract.STATUS_FIELDS`` order): every field but ``singular`` is a column of
+# the controller output; ``singular`` is the SINGULAR bit of its status bits.
+STATUS_SINGULAR_AT = C.STATUS_FIELDS.index("singular")
+STATUS_COLUMNS = (
+    ctl.OUT_DET, ctl.OUT_DET_NORMALIZED, ctl.OUT_STATUS, *range(ctl.OUT_ATT0, ctl.OUT_ATT0 + 3),
+    ctl.OUT_Z_REF, *range(ctl.OUT_LATERAL0, ctl.OUT_LATERAL0 + 2),
+    *range(ctl.OUT_ACCEL_CMD0, ctl.OUT_ACCEL_CMD0 + 2),
+)  # fmt: skip
+assert len(STATUS_COLUMNS) + 1 == len(C.STATUS_FIELDS)
+_status_columns = itemgetter(*STATUS_COLUMNS)
+_POS, _QUAT, _VEL, _RATES = ODOM_FIELDS
+_CMD, _CMD_RATE = ROTOR_CMD_FIELDS
+_SPEED, _ACCEL, _TILT, _TILT_RATE = ROTOR_STATE_FIELDS
+
 
 def status_values(out: Sequence[float]) -> tuple[float, ...]:
     """The controller_status vector (``contract.STATUS_FIELDS`` order) of a controller output."""
     o = out.tolist() if isinstance(out, np.ndarray) else list(out)
-    bits = int(o[ctl.OUT_STATUS])
-    return (
-        o[ctl.OUT_DET], o[ctl.OUT_DET_NORMALIZED], o[ctl.OUT_STATUS],
-        1.0 if bits & ctl.SINGULAR else 0.0, *o[ctl.OUT_ATT0 : ctl.OUT_ATT0 + 3], o[ctl.OUT_Z_REF],
-        *o[ctl.OUT_LATERAL0 : ctl.OUT_LATERAL0 + 2], *o[ctl.OUT_ACCEL_CMD0 : ctl.OUT_ACCEL_CMD0 + 2],
-    )  # fmt: skip
+    v = _status_columns(o)
+    singular = 1.0 if int(o[ctl.OUT_STATUS]) & ctl.SINGULAR else 0.0
+    return (*v[:STATUS_SINGULAR_AT], singular, *v[STATUS_SINGULAR_AT:])
 
 
 def reference_axes(ref: Reference | RefSample, t: float | None = None) -> tuple:
@@ -58,26 +83,20 @@ def observation_from_odom(
 def obs_vector_from_odom(data: bytes, out: np.ndarray) -> int:
     """Decode an odom message into an observation vector ``out``; returns its stamp."""
     stamp, pos, quat, vb, rates = M.decode_odom(data)
-    out[OBS_POS0 : OBS_POS0 + 3] = pos
-    out[OBS_QUAT0 : OBS_QUAT0 + 4] = quat
-    out[OBS_VEL0 : OBS_VEL0 + 3] = vb
-    out[OBS_RATES0 : OBS_RATES0 + 3] = rates
+    out[_POS], out[_QUAT], out[_VEL], out[_RATES] = pos, quat, vb, rates
     return stamp
 
 
 def odom(stamp: int, obs: Sequence[float]) -> bytes:
     """The plant's odometry of an observation vector (pose in world, twist in base_link)."""
     o = obs.tolist() if isinstance(obs, np.ndarray) else list(obs)
-    return M.odom(stamp, o[OBS_POS0 : OBS_POS0 + 3], o[OBS_QUAT0 : OBS_QUAT0 + 4],
-                  o[OBS_VEL0 : OBS_VEL0 + 3], o[OBS_RATES0 : OBS_RATES0 + 3])  # fmt: skip
+    return M.odom(stamp, o[_POS], o[_QUAT], o[_VEL], o[_RATES])
 
 
 def rotor_cmd(stamp: int, out: Sequence[float]) -> bytes:
     """The controller's command of a controller output."""
     o = out.tolist() if isinstance(out, np.ndarray) else list(out)
-    return M.rotor_cmd(
-        stamp, o[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4], o[ctl.OUT_ACCEL0 : ctl.OUT_ACCEL0 + 4]
-    )
+    return M.rotor_cmd(stamp, o[_CMD], o[_CMD_RATE])
 
 
 def controller_status(stamp: int, out: Sequence[float]) -> bytes:
@@ -88,12 +107,7 @@ def rotor_state(stamp: int, applied: Sequence[float]) -> bytes:
     """What the plant applies over the step (``core.plant.applied_into``): rotor speeds and their
     rates, tilts and their rates at the stamp."""
     a = applied.tolist() if isinstance(applied, np.ndarray) else list(applied)
-    speed, accel = a[APPLIED_SPEED0 : APPLIED_SPEED0 + 4], a[APPLIED_ACCEL0 : APPLIED_ACCEL0 + 4]
-    tilt, rate = (
-        a[APPLIED_TILT0 : APPLIED_TILT0 + 4],
-        a[APPLIED_TILT_RATE0 : APPLIED_TILT_RATE0 + 4],
-    )
-    return M.rotor_state(stamp, speed, accel, tilt, rate)
+    return M.rotor_state(stamp, a[_SPEED], a[_ACCEL], a[_TILT], a[_TILT_RATE])
 
 
 def step_messages(stamp: int, obs: np.ndarray, alpha: np.ndarray, alpha_dot: np.ndarray, ref: np.ndarray,
