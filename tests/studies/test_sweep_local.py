@@ -77,6 +77,29 @@ def test_killing_a_local_worker_loses_only_the_runs_in_flight(tmp_path):
     assert o.statuses == {"ok": 24}
 
 
+def test_a_worker_killed_before_the_next_submission_is_survived(tmp_path):
+    """Reported (CI): a worker killed between two submissions broke the pool before the next
+    ``submit``, which raised BrokenProcessPool out of the sweep. Here the kill waits until the
+    pool has noticed, so the next submission always meets the broken pool."""
+    study = tiny_study(tmp_path, sampling="lhs", samples=6, duration=4.0)
+    out = tmp_path / "out"
+    p = prepare(load_study(study), out)
+    killed: list[int] = []
+
+    def progress(done, total, sim, sim_total):
+        if done >= 3 and not killed:
+            victim = multiprocessing.active_children()[0]
+            killed.append(victim.pid)
+            os.kill(victim.pid, signal.SIGKILL)
+            time.sleep(1.0)  # the pool's manager thread marks the pool broken meanwhile
+
+    o = sweep(p, workers=2, batch_size=1, progress=progress)
+    assert killed
+    ids = journal_ids(out)
+    assert len(ids) == len(set(ids)) == len(p.runs) == 24
+    assert o.statuses == {"ok": 24}
+
+
 def test_a_killed_client_resumes_where_it_stopped(tmp_path):
     study = tiny_study(tmp_path, sampling="lhs", samples=8, duration=5.0)
     out = tmp_path / "out"

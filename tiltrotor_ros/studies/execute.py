@@ -99,11 +99,26 @@ def run_local(work: list[list[Run]], workers: int, sink: Sink) -> None:
         else:
             pending.appendleft((i, b))
 
+    def restart() -> None:
+        """The pool is gone with every batch in it (a worker died): requeue them, start anew."""
+        nonlocal pool
+        for i, b in inflight.values():
+            requeue(i, b)
+        inflight.clear()
+        _terminate(pool)
+        pool = _pool(workers)
+
     try:
         while pending or inflight:
             while pending and len(inflight) < IN_FLIGHT * workers:
                 i, b = pending.popleft()
-                inflight[pool.submit(run_batch, _tasks(b))] = (i, b)
+                try:
+                    fut = pool.submit(run_batch, _tasks(b))
+                except BrokenProcessPool:  # a worker died since the last results were taken
+                    pending.appendleft((i, b))  # never started: no attempt counted
+                    restart()
+                    continue
+                inflight[fut] = (i, b)
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             broken = False
             for fut in done:
@@ -115,12 +130,8 @@ def run_local(work: list[list[Run]], workers: int, sink: Sink) -> None:
                     requeue(i, b)
                 else:
                     sink(b, res)
-            if broken:  # the pool is gone with every batch in it: start a new one
-                for i, b in inflight.values():
-                    requeue(i, b)
-                inflight.clear()
-                _terminate(pool)
-                pool = _pool(workers)
+            if broken:
+                restart()
     finally:
         _terminate(pool)
 
