@@ -18,9 +18,7 @@ setup() {
     fi
     # Non-editable on purpose: the ROS data files (ament index marker, lib/<pkg>/ executables)
     # are installed only by a regular install.
-    # (Quiet about setuptools' deprecation of the license table: the table form is kept for
-    # the setuptools 68 of a Jazzy workspace, see pyproject.toml.)
-    PYTHONWARNINGS=ignore "$VENV/bin/python" -m pip install -q --disable-pip-version-check ".[$1]"
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check ".[$1]"
 }
 
 usage() {

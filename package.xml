@@ -7,20 +7,22 @@
   <maintainer email="maintainers@example.org">tiltrotor_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- Every dependency of pyproject.toml, as a rosdep key. The python3-*-pip keys name packages
-       only PyPI has, and rosdistro may not define them (nor python3-numba for every platform):
-       rosdep install with -r or skip-keys, then pip install ".[test]" gives the rest. -->
+  <!-- Every dependency of pyproject.toml that has a rosdep key (rosdistro's base.yaml and
+       python.yaml, or a ROS package of the distribution); tests/packaging checks each key against
+       rosdep's database. Those without a key, which `rosdep install` cannot give a system-ROS
+       user, are installed with pip (tiltrotor_ros/pip_only.py; a node missing one says this):
+         run time:  python3 -m pip install "mcap>=1.1" "zstandard>=0.22"
+         tests:     python3 -m pip install "import-linter>=2.1" "mcap-ros2-support>=0.5" "dask[distributed]>=2024.1" "pyarrow>=14"
+  -->
 
-  <!-- pyproject's build-system: setuptools (the license is in the table form setuptools 68,
-       Ubuntu 24.04's, reads; pip's isolated build takes >= 77). -->
+  <!-- pyproject's build-system: setuptools >= 68 (Ubuntu 24.04's, a Jazzy colcon build; the
+       license is set in setup.py so that 68 and the newest both build without a warning). -->
   <buildtool_depend version_gte="68">python3-setuptools</buildtool_depend>
 
   <!-- pyproject's dependencies -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
   <!-- the ros extra: rclpy and the message packages the nodes and the wire contract use -->
@@ -40,12 +42,8 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-matplotlib</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
-  <test_depend>python3-import-linter-pip</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
-  <test_depend>python3-dask-pip</test_depend>
-  <test_depend>python3-pyarrow-pip</test_depend>
   <test_depend>ament_index_python</test_depend>
   <test_depend>rosidl_parser</test_depend>
 

@@ -102,7 +102,10 @@ def link_project_files() -> None:
 
 
 link_project_files()
-dist = setup(cmdclass={"install_data": InstallData, "develop": Develop})
+# The license here, not in pyproject.toml (see its comment): a plain string both setuptools 68
+# and the newest accept without a warning (tests/packaging/test_build.py builds with both).
+LICENSE = "Apache-2.0"
+dist = setup(license=LICENSE, cmdclass={"install_data": InstallData, "develop": Develop})
 
 # colcon reads this file's options by running it up to the configuration and evaluating the
 # repr of the result (colcon-python-setup-py); the SpecifierSet that setuptools makes of

@@ -5,12 +5,12 @@
 /tiltrotor/sim_node:
   ros__parameters:
     use_sim_time: false
-    # comma-separated nodes whose endpoints must be matched before step 0 (add 'recorder' to wait for it)
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
     peers: "gait_scheduler,reference_generator,controller"
+    # wall time to wait for the peers to appear and their readers to match [s]
+    startup_timeout_s: 60.0
     # wall time to wait for a step's rotor_cmd / tilt_setpoint [s]
     watchdog_timeout_s: 10.0
-    # wall time to wait for the peers to appear [s]
-    startup_timeout_s: 60.0
     # publish the vehicle's 3D markers (vehicle_markers) this often, in simulated time, with the reference (0: not at all) [Hz]
     markers_hz: 0.0
     # pace the steps to this multiple of the wall clock (1: real time, for live viewing and hardware in the loop; 0: as fast as possible)
@@ -45,6 +45,16 @@
     tilt_time_constant_s: 0.0
     # tilt servo rate limit with a servo lag (0: none) [rad/s]
     tilt_rate_limit_rad_s: 0.0
+    # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
+    timing: "lockstep"
+    # free timing: the plant announces the flight's t = 0 this long ahead, so every node's loop is running by then [s] (this project)
+    start_lead_s: 0.3
+    # free timing: no new rotor command for this long -> the plant reports 'command lost' [s] (this project)
+    command_timeout_s: 0.02
+    # free timing, fault injection: the plant drops this fraction of its odometry messages at random (seeded by odom_loss_seed) (this project)
+    odom_loss: 0.0
+    # free timing: seed of the injected odometry loss (this project)
+    odom_loss_seed: 0
 /tiltrotor/gait_scheduler:
   ros__parameters:
     use_sim_time: false
@@ -56,6 +66,10 @@
     batch_period_s: 0.0
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    peers: "gait_scheduler,reference_generator,controller"
+    # wall time to wait for the peers to appear and their readers to match [s]
+    startup_timeout_s: 60.0
     # simulation and control step [ns] (paper)
     step_ns: 1000000
     # shipped gait (a reconstruction of the paper's lost waveform) (paper)
@@ -66,6 +80,12 @@
     period_s: 1.0
     # scale the gait's tilt angles by 1/n, eq. (16) (0 in a ROS parameter: the paper's scale) (paper)
     scale: 0
+    # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
+    timing: "lockstep"
+    # free timing: the gait scheduler's loop rate [Hz] (this project)
+    gait_rate_hz: 1000.0
+    # free timing: the gait scheduler and the reference generator publish each value this long before its stamp (consumers take the newest value stamped at or before the time they need) [s] (this project)
+    set_point_lead_s: 0.0005
 /tiltrotor/reference_generator:
   ros__parameters:
     use_sim_time: false
@@ -77,13 +97,27 @@
     batch_period_s: 0.0
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    peers: "gait_scheduler,reference_generator,controller"
+    # wall time to wait for the peers to appear and their readers to match [s]
+    startup_timeout_s: 60.0
     # simulation and control step [ns] (paper)
     step_ns: 1000000
     # reference trajectory: line eq. (19), circle eq. (20), hover (set point) (paper)
     reference: "line"
+    # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
+    timing: "lockstep"
+    # free timing: the reference generator's loop rate [Hz] (this project)
+    reference_rate_hz: 1000.0
+    # free timing: the gait scheduler and the reference generator publish each value this long before its stamp (consumers take the newest value stamped at or before the time they need) [s] (this project)
+    set_point_lead_s: 0.0005
 /tiltrotor/controller:
   ros__parameters:
     use_sim_time: false
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    peers: "gait_scheduler,reference_generator,controller"
+    # wall time to wait for the peers to appear and their readers to match [s]
+    startup_timeout_s: 60.0
     # attitude-position decoupler (paper)
     decoupler: "modified"
     # K1 of (A2), order phi, theta, psi, Z (paper)
@@ -104,8 +138,8 @@
     tilt_rate_ff: true
     # clip of |phi_r|, |theta_r| [rad] (this project)
     max_tilt_ref_rad: 0.5
-    # normalized |det Dbar| below which the guard engages (this project)
-    singular_threshold: 0.001
+    # |det Dbar| relative to zero tilt and level attitude (det_normalized) below which the guard engages (this project)
+    singular_threshold: 0.05
     # damped-least-squares lambda of the guard (this project)
     damping: 0.05
     # smallest commanded |omega| [rad/s] (this project)
@@ -130,6 +164,16 @@
     inertia: [0.00224, 0.00299, 0.0048]
     # add -I^-1 (w x I w) to eq. (4) (the paper omits it) (paper)
     gyroscopic: false
+    # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
+    timing: "lockstep"
+    # free timing: odometry older than this -> the controller holds (hover speeds of the current tilts, level) [s] (this project)
+    state_timeout_s: 0.02
+    # free timing: odometry older than this -> the controller stops the rotors (minimum speed) [s] (this project)
+    state_lost_s: 0.5
+    # free timing: a reference older than this -> hold the last position [s] (this project)
+    reference_timeout_s: 0.1
+    # free timing: a tilt set point older than this -> hold it with zero rate [s] (this project)
+    tilt_timeout_s: 0.1
 /tiltrotor/recorder:
   ros__parameters:
     use_sim_time: false
@@ -145,3 +189,5 @@
     batch_period_s: 0.005
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
+    # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
+    timing: "lockstep"

@@ -216,14 +216,29 @@ class Template:
         return read
 
     def packer(self, paths: list[str]) -> Callable[..., bytes]:
-        """A function f(*values) -> bytes writing ``values`` to ``paths`` (in that order)."""
+        """A function f(*values) -> bytes writing ``values`` to ``paths`` (in that order).
+        Consecutive paths whose fields lie back to back (an array, a stamp) are written by one
+        ``struct`` call."""
         slots = [self.slots[p] for p in paths]
         buf = self.buf
-        pack_into = struct.pack_into
+        runs: list[tuple[struct.Struct, int, int, int]] = []  # (format, offset, first, stop)
+        i = 0
+        while i < len(slots):
+            off, fmt = slots[i]
+            codes, end, j = [fmt[1:]], off + struct.calcsize(fmt), i + 1
+            while j < len(slots) and slots[j][0] == end:
+                codes.append(slots[j][1][1:])
+                end += struct.calcsize(slots[j][1])
+                j += 1
+            runs.append((struct.Struct("<" + "".join(codes)), off, i, j))
+            i = j
+        n = len(slots)
 
         def fill(*values: Any) -> bytes:
-            for (off, fmt), v in zip(slots, values, strict=True):
-                pack_into(fmt, buf, off, v)
+            if len(values) != n:
+                raise ValueError(f"{self.type_name}: {len(values)} values for {n} fields")
+            for st, off, a, b in runs:
+                st.pack_into(buf, off, *values[a:b])
             return bytes(buf)
 
         return fill

@@ -22,6 +22,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The contract's version, stored in every bag's run record (``contract_version``). Changes:
+# 2: controller_status det_normalized is det Dbar relative to zero tilt and level attitude for the
+#    same rotor speeds (1 at alpha = 0; it sees a row that vanishes while staying orthogonal);
+# 1 (bags without a version): det Dbar divided by the product of its row norms.
+CONTRACT_VERSION = 2
+DET_NORMALIZED_MEANING = {
+    1: "det Dbar / product of its row norms (contract v1)",
+    2: "det Dbar / det Dbar at zero tilt and level attitude, same rotor speeds (contract v2)",
+}
+
 DEFAULT_NAMESPACE = "/tiltrotor"
 WORLD_FRAME = "world"
 BODY_FRAME = "base_link"
@@ -31,7 +41,7 @@ TILT_JOINTS = ("tilt_1", "tilt_2", "tilt_3", "tilt_4")
 REFERENCE_AXES = ("x", "y", "z", "yaw")
 STATUS_FIELDS = (
     "det",  # det Dbar (raw)
-    "det_normalized",  # det Dbar / prod(row norms), in [-1, 1]; |.| < threshold -> singular
+    "det_normalized",  # det Dbar / det Dbar(alpha = 0, level, same speeds); |.| < threshold -> singular
     "status_bits",  # controller status bit set (see tiltrotor_ros.core.controller), as float
     "singular",  # 1.0 when the singularity guard was engaged this step
     "phi_ref",  # attitude references [rad]
@@ -116,6 +126,77 @@ OPTIONAL_TOPICS: tuple[Topic, ...] = (
 )  # fmt: skip
 ALL_TOPICS = TOPICS + OPTIONAL_TOPICS
 TOPIC_BY_NAME = {t.name: t for t in ALL_TOPICS}
+
+# ---- free-running timing (``timing: free``) ---------------------------------------------------
+#
+# Every node runs its own loop on the host's clock and uses the newest value of each input (a
+# flight stack's way; README, *Free-running timing*). Stamps are the host clock's (ROS time,
+# ns); the plant announces the flight's t = 0 on ``flight_start`` (latched) before its first
+# cycle, and every loop's grid is t0 + k * its period. A value stamped t is for time t: the gait
+# scheduler and the reference generator publish theirs ``set_point_lead_s`` ahead, and a consumer
+# takes the newest value stamped at or before the time it needs (a zero-order hold). State and
+# set points are best effort, keep last, as PX4's bridge and sensor drivers publish them: a late
+# message is replaced by a newer one, never waited for. There is no /clock (the host's clock is
+# the time base). A message's receive time is its log time in the bag (the recorder takes the
+# middleware's reception stamp), its header stamp the sender's.
+
+FLIGHT_START = "flight_start"
+PLANT_STATUS = "plant_status"
+PLANT_STATUS_FIELDS = (
+    "cycle",  # the loop index k of the interval [t_k, t_k+1) this row is about (t_k = t0 + k dt)
+    "steps",  # integration steps of dt this cycle made (1 + cycles skipped since the last)
+    "missed_cycles",  # cycles skipped so far (the loop was late by a period or more)
+    "lateness",  # how late this cycle began after its deadline [s]
+    "command_age",  # t_k - stamp of the rotor command applied [s] (0: it answered odom(t_k))
+    "command_latency",  # its arrival at the plant - its stamp [s]: odom -> applied command
+    "tilt_age",  # t_k - stamp of the tilt set point applied [s]
+    "status_bits",  # graph.failsafe.PLANT_BITS (command stale / lost, tilt stale), as float
+)
+FREE_STATE_QOS = Qos(reliability="best_effort", history="keep_last", depth=10)
+LATCHED_QOS = Qos(reliability="reliable", history="keep_last", depth=1, durability="transient_local")
+RECORDER_FREE_DEPTH = 1000  # the recorder's best-effort readers keep this many (it reads in batches)
+
+FREE_TOPICS: tuple[Topic, ...] = (
+    Topic(FLIGHT_START, "std_msgs/msg/Header", "sim_node", ("gait_scheduler", "reference_generator"),
+          "the flight's t = 0 on the host clock (header.stamp), published once, start_lead_s before "
+          "the plant's first cycle; frame_id 'world'", LATCHED_QOS),
+    Topic(ODOM, "nav_msgs/msg/Odometry", "sim_node", ("controller",),
+          "state at t_k on the plant's cycle grid, as in lockstep", FREE_STATE_QOS),
+    Topic(ROTOR_STATE, "sensor_msgs/msg/JointState", "sim_node", ("controller",),
+          "applied over [t_k, t_k+1) (stamp t_k), as in lockstep; published before odom(t_k+1): the "
+          "controller's rotor speeds are velocity + effort * dt (as a flight stack reads its ESCs)",
+          FREE_STATE_QOS),
+    Topic(PLANT_STATUS, "sensor_msgs/msg/JointState", "sim_node", (),
+          "the plant's loop per cycle (stamp t_k), one 'joint' per field of PLANT_STATUS_FIELDS, "
+          "value in position", FREE_STATE_QOS),
+    Topic(TILT_SETPOINT, "sensor_msgs/msg/JointState", "gait_scheduler", ("sim_node", "controller"),
+          "gait at the stamp (its loop's grid), published set_point_lead_s before it", FREE_STATE_QOS),
+    Topic(REFERENCE, "trajectory_msgs/msg/JointTrajectory", "reference_generator", ("controller",),
+          "reference at the stamp (its loop's grid), published set_point_lead_s before it",
+          FREE_STATE_QOS),
+    Topic(ROTOR_CMD, "sensor_msgs/msg/JointState", "controller", ("sim_node",),
+          "command answering odom(t_k), stamped t_k (a fail-safe command: the controller's clock)",
+          FREE_STATE_QOS),
+    Topic(CONTROLLER_STATUS, "sensor_msgs/msg/JointState", "controller", (),
+          "as in lockstep, with the fail-safe bits of graph.failsafe in status_bits", FREE_STATE_QOS),
+)  # fmt: skip
+FREE_OPTIONAL_TOPICS: tuple[Topic, ...] = tuple(
+    Topic(t.name, t.type, t.publisher, t.subscribers, t.meaning, FREE_STATE_QOS, handshake=False)
+    for t in OPTIONAL_TOPICS
+)
+FREE_TOPIC_BY_NAME = {t.name: t for t in FREE_TOPICS + FREE_OPTIONAL_TOPICS}
+
+
+def topics(timing: str = "lockstep", optional: bool = False) -> tuple[Topic, ...]:
+    """The contract's topics in a timing mode (``lockstep`` or ``free``), optional ones too."""
+    if timing == "free":
+        return FREE_TOPICS + (FREE_OPTIONAL_TOPICS if optional else ())
+    return TOPICS + (OPTIONAL_TOPICS if optional else ())
+
+
+def topic(name: str, timing: str = "lockstep") -> Topic:
+    """One topic of the contract in a timing mode (KeyError when it has none by that name)."""
+    return (FREE_TOPIC_BY_NAME if timing == "free" else TOPIC_BY_NAME)[name]
 NODES = ("sim_node", "gait_scheduler", "reference_generator", "controller", "recorder")
 # What `tiltrotor eval` needs in a bag.
 REQUIRED_FOR_EVAL = (ODOM, REFERENCE)

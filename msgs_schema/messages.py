@@ -17,6 +17,7 @@ import numpy as np
 from . import cdr
 from .contract import (
     BODY_FRAME,
+    PLANT_STATUS_FIELDS,
     REFERENCE_AXES,
     ROTOR_JOINTS,
     STATUS_FIELDS,
@@ -28,6 +29,7 @@ CLOCK_T = "rosgraph_msgs/msg/Clock"
 ODOM_T = "nav_msgs/msg/Odometry"
 JOINT_STATE_T = "sensor_msgs/msg/JointState"
 TRAJECTORY_T = "trajectory_msgs/msg/JointTrajectory"
+HEADER_T = "std_msgs/msg/Header"
 NS = 1_000_000_000
 
 Vec = Sequence[float]
@@ -79,6 +81,7 @@ def _codecs() -> dict[str, _Codec]:
     js_tilt = _joint_state(TILT_JOINTS, effort=False)
     js_cmd = _joint_state(ROTOR_JOINTS)
     js_status = _joint_state(STATUS_FIELDS, velocity=False, effort=False)
+    js_plant = _joint_state(PLANT_STATUS_FIELDS, velocity=False, effort=False)
     odom = {
         "header": _header(WORLD_FRAME),
         "child_frame_id": BODY_FRAME,
@@ -118,6 +121,8 @@ def _codecs() -> dict[str, _Codec]:
         "rotor_cmd": _Codec(JOINT_STATE_T, js_cmd, STAMP + _paths("velocity", 4) + _paths("effort", 4)),
         "controller_status": _Codec(JOINT_STATE_T, js_status, STAMP + _paths("position", len(STATUS_FIELDS))),
         "reference": _Codec(TRAJECTORY_T, traj, traj_paths),
+        "plant_status": _Codec(JOINT_STATE_T, js_plant, STAMP + _paths("position", len(PLANT_STATUS_FIELDS))),
+        "flight_start": _Codec(HEADER_T, _header(WORLD_FRAME), ["stamp.sec", "stamp.nanosec"]),
     }  # fmt: skip
 
 
@@ -156,6 +161,16 @@ def rotor_cmd(stamp_ns: int, speed: Vec, accel: Vec) -> bytes:
 
 def controller_status(stamp_ns: int, values: Vec) -> bytes:
     return _codecs()["controller_status"].pack(*split_stamp(stamp_ns), *values)
+
+
+def plant_status(stamp_ns: int, values: Vec) -> bytes:
+    """The free-running plant's row for cycle t_k (``contract.PLANT_STATUS_FIELDS``)."""
+    return _codecs()["plant_status"].pack(*split_stamp(stamp_ns), *values)
+
+
+def flight_start(t0_ns: int) -> bytes:
+    """The flight's t = 0 (host clock), a std_msgs/Header in ``world``."""
+    return _codecs()["flight_start"].pack(*split_stamp(t0_ns))
 
 
 def reference(stamp_ns: int, axes: Sequence[Vec]) -> bytes:
@@ -465,6 +480,29 @@ def decode_rotor_state(
     stamp, j = decode_joint_state(data, (*ROTOR_JOINTS, *TILT_JOINTS))
     return (stamp, tuple(j[n][1] for n in ROTOR_JOINTS), tuple(j[n][0] for n in TILT_JOINTS),
             tuple(j[n][1] for n in TILT_JOINTS))  # fmt: skip
+
+
+def decode_applied(
+    data: bytes | memoryview,
+) -> tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """(stamp_ns, rotor speeds, rotor accelerations, tilt, tilt rate) of a ``rotor_state``."""
+    v = _fast_or_generic("rotor_state", data)
+    if v is not None:  # positions (4 zero, tilt), velocities (speed, tilt rate), efforts (accel, 0)
+        return (join_stamp(v[0], v[1]), tuple(v[10:14]), tuple(v[18:22]), tuple(v[6:10]),
+                tuple(v[14:18]))  # fmt: skip
+    stamp, j = decode_joint_state(data, (*ROTOR_JOINTS, *TILT_JOINTS))
+    return (stamp, tuple(j[n][1] for n in ROTOR_JOINTS), tuple(j[n][2] for n in ROTOR_JOINTS),
+            tuple(j[n][0] for n in TILT_JOINTS), tuple(j[n][1] for n in TILT_JOINTS))  # fmt: skip
+
+
+def decode_plant_status(data: bytes | memoryview) -> tuple[int, dict[str, float]]:
+    stamp, j = decode_joint_state(data, PLANT_STATUS_FIELDS)
+    return stamp, {k: v[0] for k, v in j.items()}
+
+
+def decode_flight_start(data: bytes | memoryview) -> int:
+    """t0 [ns] of a ``flight_start`` (std_msgs/Header)."""
+    return stamp_of(data)
 
 
 def decode_status(data: bytes | memoryview) -> tuple[int, dict[str, float]]:

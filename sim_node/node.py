@@ -42,12 +42,16 @@ from tiltrotor_ros.nodes.common import (
     EXIT_OK,
     EXIT_WATCHDOG,
     NodeFailure,
+    PublicationGate,
     contract_publisher,
     contract_subscription,
     declare_parameters,
     run_node,
     wait_acked,
 )
+from tiltrotor_ros.nodes.free import FreeRunner
+
+from .free_plant import FreePlant
 
 WAITED = (C.ROTOR_CMD, C.TILT_SETPOINT)
 
@@ -100,21 +104,46 @@ class SimNode(Node):
         step(x, z, z, z, self.vehicle, self.actuators, 1e-3, self.method, np.empty(STATE_SIZE))
         applied_into(x, z, z, z, self.actuators, 1e-3, np.empty(APPLIED_SIZE))
         observe_into(x, np.empty(OBS_SIZE))
+        self.timing = self.cfg.timing
+        hz = self.options.markers_hz
+        self.markers_every = max(1, round(1e9 / (hz * self.step_ns))) if hz > 0 else 0
+        self.reference = self.cfg.make_reference()
+        self.path = reference_path(self.reference, self.cfg.duration_s)
+        if self.timing == "free":
+            self._free_endpoints()
+            return
         self.pub_clock = contract_publisher(self, C.CLOCK)
         self.pub_odom = contract_publisher(self, C.ODOM)
         self.pub_state = contract_publisher(self, C.ROTOR_STATE)
-        hz = self.options.markers_hz
-        self.markers_every = max(1, round(1e9 / (hz * self.step_ns))) if hz > 0 else 0
         self.pub_markers = (
             contract_publisher(self, C.VEHICLE_MARKERS) if self.markers_every else None
         )
-        self.reference = self.cfg.make_reference()
-        self.path = reference_path(self.reference, self.cfg.duration_s)
+        self.gate = PublicationGate(self, {
+            C.CLOCK: self.pub_clock, C.ODOM: self.pub_odom, C.ROTOR_STATE: self.pub_state,
+            **({C.VEHICLE_MARKERS: self.pub_markers} if self.pub_markers else {}),
+        }, self.options.startup)  # fmt: skip
         self.inbox: dict[str, dict[int, bytes]] = {t: {} for t in WAITED}
         for topic in WAITED:
             contract_subscription(
                 self, topic, lambda data, topic=topic: self.on_message(topic, data)
             )
+
+    def _free_endpoints(self) -> None:
+        """Free-running timing: the contract's free topics and QoS, the newest value of each
+        input (``free_plant``)."""
+        if self.options.real_time_factor > 0:
+            raise NodeFailure("real_time_factor paces a lockstep flight; a free-running flight "
+                              "runs on the wall clock already (timing: free)", EXIT_BAD_INPUT)  # fmt: skip
+        names = [C.FLIGHT_START, C.ODOM, C.ROTOR_STATE, C.PLANT_STATUS]
+        if self.markers_every:
+            names.append(C.VEHICLE_MARKERS)
+        pub = {t: contract_publisher(self, t, "free") for t in names}
+        self.free = FreePlant(self, self.cfg, pub, self.markers_every)
+        self.pub_markers = pub.get(C.VEHICLE_MARKERS)
+        self.gate = PublicationGate(self, pub, self.options.startup, "free")
+        self.free_publishers = list(pub.values())
+        contract_subscription(self, C.ROTOR_CMD, self.free.on_command, "free", with_info=True)
+        contract_subscription(self, C.TILT_SETPOINT, self.free.on_tilt, "free", with_info=True)
 
     def on_message(self, topic: str, data: bytes) -> None:
         try:
@@ -125,16 +154,19 @@ class SimNode(Node):
 
     # -- start-up ------------------------------------------------------------------------
     def wait_for_peers(self) -> None:
-        """Wait until every contract link among the expected peers is matched."""
-        peers = {n.strip() for n in self.options.peers.split(",") if n.strip()} | {"sim_node"}
+        """Wait until every contract link among the expected peers is in the graph, then until
+        the plant's own writers have matched their readers (``graph.handshake``: the peers wait
+        likewise before their first answers), so no message of step 0 can be lost."""
+        startup = self.options.startup
+        peers = startup.peer_set | {"sim_node"}
         record = "recorder" in peers
         need = []
-        topics = [*C.TOPICS, *(C.OPTIONAL_TOPICS if self.pub_markers else ())]
+        topics = C.topics(self.timing, optional=self.pub_markers is not None)
         for t in topics:  # /clock too: the recorder keeps it (volatile: none is sent twice)
             subs = sum(1 for s in t.subscribers if s in peers) + (1 if record else 0)
             pubs = 1 if t.publisher in peers else 0
             need.append((t.name, pubs, subs))
-        deadline = time.monotonic() + self.options.startup_timeout_s
+        deadline = time.monotonic() + startup.startup_timeout_s
         while True:
             missing = [
                 f"{name} (publishers {self.count_publishers(name)}/{pubs}, "
@@ -147,10 +179,8 @@ class SimNode(Node):
             if time.monotonic() > deadline:
                 raise NodeFailure("peers did not appear: " + "; ".join(missing), EXIT_WATCHDOG)
             self.executor.spin_once(timeout_sec=0.05)
-        # Discovery is symmetric but not simultaneous: give the peers' side a moment to match.
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+        # Seen in the graph is not matched: wait until this node's writers count their readers.
+        self.gate.wait(poll=lambda: self.executor.spin_once(timeout_sec=0.002))
 
     # -- the lockstep loop ---------------------------------------------------------------
     def wait_for(self, stamp: int) -> dict[str, bytes]:
@@ -168,6 +198,8 @@ class SimNode(Node):
             self.executor.spin_once(timeout_sec=min(0.1, timeout))
 
     def fly(self) -> int:
+        if self.timing == "free":
+            return self.fly_free()
         self.wait_for_peers()
         x = initial_state(rotor_speed=self.cfg.initial_rotor_speed)
         x1 = np.empty(STATE_SIZE)
@@ -219,6 +251,14 @@ class SimNode(Node):
         self.get_logger().info("flight complete")
         return EXIT_OK
 
+    def fly_free(self) -> int:
+        """The flight on the wall clock (``free_plant``): handshake, announce t = 0, run the
+        loop until the last cycle."""
+        self.wait_for_peers()
+        self.free.announce()
+        FreeRunner(self.executor, [self.free]).run(until=lambda: self.free.done)
+        return EXIT_OK
+
     def publish_observation(self, k: int, obs: np.ndarray) -> None:
         """``odom`` and ``/clock`` at stamp t_k: step k begins (odom first: the controller
         waits for it; /clock is for tools, which take it as the latest time)."""
@@ -227,6 +267,9 @@ class SimNode(Node):
         self.pub_clock.publish(M.clock(stamp))
 
     def close(self) -> None:
+        if self.timing == "free":
+            wait_acked(self.free_publishers)
+            return
         wait_acked(
             [
                 self.pub_clock,

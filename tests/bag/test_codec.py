@@ -26,7 +26,7 @@ rosbags_typesys = pytest.importorskip("rosbags.typesys")
 TS = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
 
 NS = 1_000_000_000
-CONTRACT_TYPES = sorted({t.type for t in C.TOPICS})
+CONTRACT_TYPES = sorted({t.type for t in C.TOPICS + C.FREE_TOPICS})
 SETTINGS = settings(
     max_examples=100, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
 )
@@ -211,6 +211,7 @@ MESSAGES = {
         "header": HEADER, "name": st.lists(TEXT, max_size=8),
         "position": F64S, "velocity": F64S, "effort": F64S,
     }),
+    M.HEADER_T: HEADER,
     M.TRAJECTORY_T: st.fixed_dictionaries({
         "header": HEADER, "joint_names": st.lists(TEXT, max_size=6),
         "points": st.lists(st.fixed_dictionaries({
@@ -291,7 +292,7 @@ def _reference(s, axes):
                         "effort": cols[3], "time_from_start": {"sec": 0, "nanosec": 0}}]}  # fmt: skip
 
 
-R, T, S = C.ROTOR_JOINTS, C.TILT_JOINTS, C.STATUS_FIELDS
+R, T, S, PS = C.ROTOR_JOINTS, C.TILT_JOINTS, C.STATUS_FIELDS, C.PLANT_STATUS_FIELDS
 # kind: (type, encoder, argument strategy, the message dict of the arguments,
 #        decoder, what the decoder returns for the arguments)
 ENCODERS = {
@@ -312,6 +313,12 @@ ENCODERS = {
                           lambda s, v: (s, dict(zip(S, v, strict=True)))),
     "reference": (M.TRAJECTORY_T, M.reference, st.tuples(STAMP, st.tuples(*[_vec(4)] * 4)),
                   _reference, M.decode_reference, lambda *a: a),
+    "plant_status": (M.JOINT_STATE_T, M.plant_status, st.tuples(STAMP, _vec(len(PS))),
+                     lambda s, v: _js(s, PS, v, (), ()), M.decode_plant_status,
+                     lambda s, v: (s, dict(zip(PS, v, strict=True)))),
+    "flight_start": (M.HEADER_T, M.flight_start, st.tuples(STAMP),
+                     lambda s: {"stamp": _time(s), "frame_id": C.WORLD_FRAME},
+                     M.decode_flight_start, lambda s: s),
 }  # fmt: skip
 
 

@@ -36,7 +36,7 @@ from tiltrotor_ros.bag.engine_bag import (
 from tiltrotor_ros.bag.fast_writer import BatchMcapWriter
 from tiltrotor_ros.bag.reader import read_flight
 from tiltrotor_ros.bag.writer import BagWriter
-from tiltrotor_ros.core.params import ActuatorParams, VehicleParams
+from tiltrotor_ros.core.params import ActuatorParams
 from tiltrotor_ros.core.timebase import stamp_of_step
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.engine.run import RunResult, simulate
@@ -48,7 +48,8 @@ CONFIGS = {
     "flips": RunConfig(gait="walk", scale=1, reference="line", duration_s=2.5),  # diverged
     "stops_early": RunConfig(duration_s=0.5, initial_rotor_speed=1e100),  # not finite after 1 step
     "rotor_lag": RunConfig(duration_s=1.5, actuators=ActuatorParams(rotor_time_constant_s=0.02)),
-    "negative_zeros": RunConfig(duration_s=1.0, vehicle=VehicleParams(mass_kg=1e-250)),
+    # rotors at rest: some applied values are -0.0 (the fixture checks there are some)
+    "negative_zeros": RunConfig(duration_s=1.0, reference="hover", initial_rotor_speed=0.0),
 }
 NAN_PAYLOAD = struct.unpack("<d", struct.pack("<Q", 0x7FF8_DEAD_0000_0001))[0]
 SPECIALS = np.array([np.nan, -np.nan, NAN_PAYLOAD, -0.0, 0.0, np.inf, -np.inf, 5e-324, -1e308])

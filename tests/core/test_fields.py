@@ -109,6 +109,11 @@ NOT_A_NODE_PARAMETER = {
     "inertia_error",
     "kf_error",
     "km_error",
+    # the engine's model of a controller-plant link (fly refuses it: the graph's link is real)
+    "command_delay_steps",
+    "command_loss",
+    "command_loss_seed",
+    "rotor_feedback",
 }  # the evaluation's; the controller gets its model
 
 

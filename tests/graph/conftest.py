@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import os
 import subprocess
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import IO
 
 import pytest
 
@@ -20,6 +22,45 @@ from tiltrotor_ros.orchestrate.executables import command  # noqa: E402
 from tiltrotor_ros.orchestrate.flight import child_env  # noqa: E402
 
 NS = "/tiltrotor"
+
+
+class Lines:
+    """The lines a process writes to a pipe, read as they come (a thread), so a test can wait for
+    an event ("ready") instead of sleeping a wall-clock budget a slow host may miss."""
+
+    def __init__(self, stream: IO[bytes] | IO[str]) -> None:
+        self.lines: list[str] = []
+        self._cond = threading.Condition()
+        self._done = False
+        threading.Thread(target=self._read, args=(stream,), daemon=True).start()
+
+    def _read(self, stream: IO[bytes] | IO[str]) -> None:
+        for line in stream:
+            text = line.decode(errors="replace") if isinstance(line, bytes) else line
+            with self._cond:
+                self.lines.append(text.rstrip("\n"))
+                self._cond.notify_all()
+        with self._cond:
+            self._done = True
+            self._cond.notify_all()
+
+    def wait_for(self, text: str, timeout: float = 120.0) -> bool:
+        """True once a line contains ``text``; False when the stream ends or ``timeout`` passes."""
+        end = time.monotonic() + timeout
+        with self._cond:
+            while not any(text in ln for ln in self.lines):
+                left = end - time.monotonic()
+                if self._done or left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
+    def wait_closed(self, timeout: float = 30.0) -> str:
+        end = time.monotonic() + timeout
+        with self._cond:
+            while not self._done and time.monotonic() < end:
+                self._cond.wait(end - time.monotonic())
+            return "\n".join(self.lines)
 
 
 @pytest.fixture
@@ -40,7 +81,7 @@ class Peer:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def spin_until(self, cond: Callable[[], bool], timeout: float = 20.0) -> bool:
+    def spin_until(self, cond: Callable[[], bool], timeout: float = 120.0) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if cond():

@@ -22,6 +22,9 @@ from tiltrotor_ros.bag.reader import read_flight
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.nodes.common import contract_publisher, contract_subscription
 from tiltrotor_ros.orchestrate import fly
+from tiltrotor_ros.orchestrate.supervisor import wait_until
+
+from .conftest import Lines
 
 pytestmark = pytest.mark.graph
 LONG = RunConfig(gait="trot", reference="line", duration_s=120.0)
@@ -107,16 +110,16 @@ def test_sigterm_to_fly_ends_every_child_and_finalizes_the_bag(tmp_path):
     bag = tmp_path / "term"
     p = subprocess.Popen([sys.executable, "-m", "tiltrotor_ros.cli.main", "fly", "--duration", "120", "--bag",
                           str(bag), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not list(bag.glob("*.mcap")):
-        time.sleep(0.2)
-    time.sleep(4.0)
+    # Flying for a while: the first chunk is on disk (an event, not a wall-clock budget).
+    assert wait_until(lambda: sum(f.stat().st_size for f in bag.glob("*.mcap")) > 100_000, 180)
     children = subprocess.run(
         ["pgrep", "-P", str(p.pid)], capture_output=True, text=True
     ).stdout.split()
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=30)
-    assert p.returncode == 130 and json.loads(out)["status"] == "interrupted", err
+    result = json.loads(out)
+    assert p.returncode == 130 and result["status"] == "interrupted", err
+    assert -signal.SIGKILL not in result["exit_codes"].values(), result["exit_codes"]
     _assert_no_orphans([int(c) for c in children])
     f = read_flight(bag)
     assert not f.truncated and f.steps > 100
@@ -218,14 +221,16 @@ def test_any_bad_parameter_is_refused_in_one_line_or_flown(domain, tmp_path, kin
     argv = [*command(kind), "--ros-args", "-r", "__ns:=/tiltrotor", "--params-file", str(f)]
     p = subprocess.Popen(argv, env=child_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          text=True, cwd=tmp_path)  # fmt: skip
-    try:
-        p.wait(timeout=4.0)
-    except subprocess.TimeoutExpired:
+    lines = Lines(p.stderr)
+    # An event, not a wall-clock budget: the node says "ready" once it accepted its parameters
+    # (a slow host may take many seconds to get there), or it exits.
+    if lines.wait_for("]: ready", timeout=180):
         p.send_signal(signal.SIGINT)  # accepted: it is running
-        _, err = p.communicate(timeout=20)
-        assert p.returncode == 0, err
+        err = lines.wait_closed()
+        assert p.wait(timeout=60) == 0, err
         return
-    err = p.stderr.read() if p.stderr else ""
+    err = lines.wait_closed()
+    p.wait(timeout=60)
     assert "Traceback" not in err, err
     assert p.returncode == 2, err
     assert any("ERROR" in ln for ln in err.splitlines()), err

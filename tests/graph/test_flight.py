@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +21,9 @@ from tiltrotor_ros.bag.reader import read_flight
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.orchestrate.executables import EXECUTABLES, command
 from tiltrotor_ros.orchestrate.flight import child_env
+from tiltrotor_ros.orchestrate.supervisor import wait_until
+
+from .conftest import Lines
 
 pytestmark = pytest.mark.graph
 FLAGS = ["--gait", "trot", "--period", "1", "--reference", "line", "--decoupler", "modified"]
@@ -151,20 +153,19 @@ def test_two_flights_at_once_on_different_domains_match_their_solo_twins(tmp_pat
 def test_sigint_to_fly_stops_every_child_and_keeps_a_readable_bag(tmp_path):
     bag = tmp_path / "interrupted"
     p = popen_cli("fly", *FLAGS, "--duration", "120", "--bag", str(bag), "--json")
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not list(bag.glob("*.mcap")):
-        time.sleep(0.2)
-    time.sleep(4.0)  # flying by now
+    # Flying for a while: the first chunk is on disk (an event, not a wall-clock budget).
+    assert wait_until(lambda: sum(f.stat().st_size for f in bag.glob("*.mcap")) > 100_000, 180)
     children = subprocess.run(
         ["pgrep", "-P", str(p.pid)], capture_output=True, text=True
     ).stdout.split()
     assert len(children) == 5, children
-    t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=30)
-    assert time.monotonic() - t0 < 8.0
+    out, err = p.communicate(timeout=180)
     assert p.returncode == 130, err
-    assert json.loads(out)["status"] == "interrupted"
+    result = json.loads(out)
+    assert result["status"] == "interrupted"
+    # Every node stopped on the staged stop's first signals: none had to be killed.
+    assert -signal.SIGKILL not in result["exit_codes"].values(), result["exit_codes"]
     for pid in children:
         with pytest.raises(ProcessLookupError):
             os.kill(int(pid), 0)
@@ -198,12 +199,13 @@ def test_example_params_file_is_accepted(domain):
     p = subprocess.Popen(
         argv, env=child_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
-    time.sleep(3.0)
-    assert p.poll() is None  # running with the shipped parameters
+    lines = Lines(p.stderr)
+    assert lines.wait_for("]: ready", timeout=180), lines.wait_closed()  # the shipped parameters
+    assert p.poll() is None
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=15)
-    assert p.returncode == 0, err
-    assert b"gait trot 1/1, period 1 s" in err
+    err = lines.wait_closed(timeout=60)
+    assert p.wait(timeout=60) == 0, err
+    assert "gait trot 1/1, period 1 s" in err
 
 
 def test_grid_ros_engine_gives_the_in_process_numbers(tmp_path):

@@ -50,7 +50,7 @@ def _wait_matched(peer, pub, subs: int = 1) -> None:
 
 
 def test_gait_scheduler_answers_odom_with_the_core_gait(peer, start_node):
-    proc = start_node("gait_scheduler", gait="walk", period_s=2.0, scale=3)
+    proc = start_node("gait_scheduler", gait="walk", period_s=2.0, scale=3, peers="")
     got: dict[int, bytes] = {}
     contract_sub(peer.node, C.TILT_SETPOINT, lambda d: got.__setitem__(M.stamp_of(d), d))
     pub = contract_pub(peer.node, C.ODOM)

@@ -83,6 +83,26 @@ def test_stop_escalates_to_sigterm_and_continues_a_stopped_child(tmp_path):
     assert time.monotonic() - t0 < 4.0  # the stage's children were stopped together
 
 
+def test_a_slow_child_still_working_is_given_the_time_it_needs_a_stuck_one_is_killed(tmp_path):
+    """Reported (a slow hour): a node still shutting down was SIGKILLed by the staged stop and
+    the flight failed with 'killed by SIGKILL: it logged no warning or error'."""
+    deaf = "import signal\nfor s in (signal.SIGINT, signal.SIGTERM): signal.signal(s, signal.SIG_IGN)\n"
+    slow = deaf + ("import time\nprint('ready', flush=True)\nend = time.process_time() + 2.5\n"
+                   "while time.process_time() < end: pass\n")  # 2.5 s of CPU, then exits 0
+    stuck = deaf + "import time\nprint('ready', flush=True)\ntime.sleep(60)\n"
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        a = sup.start("slow", [*CHILD, slow])
+        b = sup.start("stuck", [*CHILD, stuck])
+        assert wait_until(
+            lambda: "ready" in a.log_path.read_text() and "ready" in b.log_path.read_text(), 60
+        )
+        codes = sup.stop([["slow", "stuck"]], grace=(0.3, 0.3))
+    assert codes["slow"] == 0, a.describe_exit()  # far beyond the graces: it was working
+    assert codes["stuck"] == -signal.SIGKILL
+    text = b.describe_exit()
+    assert "SIGINT for" in text and "SIGTERM for" in text and "stuck, not slow" in text, text
+
+
 SUPERVISING = """
 import os, sys, time
 from pathlib import Path

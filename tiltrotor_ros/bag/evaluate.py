@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
 import numpy as np
+
+from msgs_schema.contract import DET_NORMALIZED_MEANING
 
 from ..core.controller import SINGULAR
 from ..core.metrics import (
@@ -17,6 +20,15 @@ from ..core.metrics import (
     sup_error,
 )
 from .reader import Flight
+
+
+def contract_version(f: Flight) -> int:
+    """The wire contract's version the bag was recorded with (its run record; 1 when absent)."""
+    try:
+        record = json.loads(f.metadata.get("tiltrotor", {}).get("run_config", "") or "{}")
+        return int(record.get("contract_version", 1))
+    except (TypeError, ValueError, AttributeError):
+        return 1
 
 
 def _f(v: float) -> float | None:
@@ -68,6 +80,8 @@ def evaluate(
         "max_abs_error_z_m": _f(float(ez[mask].max())) if mask.any() else None,
         "final_error_m": _f(float(e[-1])) if len(e) else None,
         "min_abs_det_normalized": _f(float(np.nanmin(detn))) if np.isfinite(detn).any() else None,
+        "contract_version": (version := contract_version(f)),
+        "det_normalized_meaning": DET_NORMALIZED_MEANING.get(version, f"contract v{version}"),
         "rotor_speed_min_rad_s": _f(float(speeds.min())) if speeds.size else None,
         "rotor_speed_max_rad_s": _f(float(speeds.max())) if speeds.size else None,
         "singular_steps": int(singular.sum()),

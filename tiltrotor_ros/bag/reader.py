@@ -16,15 +16,26 @@ only what it touches:
 
 A missing file, one that is not MCAP, a foreign profile, or a bag without the messages the
 evaluation needs raises ``BagError`` with a one-line message.
+
+Speed (issue 24): the scan hands each chunk's messages to a ``Sink`` as arrays (``Block``) as it
+reads them; chunks are decompressed and CRC-checked ahead of it on a few threads (``_Prefetch``)
+and their records framed by a compiled walk (``records``). ``read_flight`` decodes each block by
+column (``layouts``: numpy, or one compiled pass, over the chunk's bytes) and keeps only the
+numbers, so it never holds the uncompressed bag; ``scan_bag`` keeps every message
+(``MessageTable``). ``per_message.read_flight`` is the old path, kept as the reference.
 """
 
 from __future__ import annotations
 
 import mmap
+import os
 import re
 import struct
+import threading
 import zlib
 from collections import Counter
+from collections.abc import Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,7 +47,10 @@ from mcap.records import Channel, Schema
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
-from msgs_schema.cdr import CdrError
+from msgs_schema.cdr import CdrError  # noqa: F401 (re-exported: callers catch it from here)
+
+from . import records
+from .layouts import Columns, Const, Decoder, Fallback, Piece, Source, View, assemble
 
 MAGIC = b"\x89MCAP0\r\n"
 _REC = struct.Struct("<BQ")  # record: opcode, body length [bytes]
@@ -110,12 +124,24 @@ class BagContents:
     profile: str | None  # the header's; None when the header record is damaged
     schemas: dict[int, Schema]
     channels: dict[int, Channel]
-    messages: list[tuple[int, int, bytes]]  # (channel id, log time [ns], CDR data), file order
+    counts: dict[int, int]  # messages read per declared channel id
     metadata: dict[str, dict[str, str]]
     chunks: int  # chunks read intact
     indexed_chunks: int | None  # chunks the summary lists; None without a usable summary
     skipped: list[Skip]
     truncated: bool  # the file was cut short (no footer)
+    table: MessageTable | None = field(default=None, repr=False)  # the messages (scan_bag)
+    _messages: list[tuple[int, int, bytes]] | None = field(default=None, repr=False)
+
+    @property
+    def messages(self) -> list[tuple[int, int, bytes]]:
+        """(channel id, log time [ns], CDR data) of every message, file order (``scan_bag``)."""
+        if self._messages is None:
+            if self.table is None:
+                raise AttributeError("this scan kept no messages (use scan_bag)")
+            self.table.declared = set(self.channels)
+            self._messages = self.table.tuples()
+        return self._messages
 
     @property
     def status(self) -> str:
@@ -131,6 +157,13 @@ class BagContents:
         out: dict[int, list[tuple[int, bytes]]] = {cid: [] for cid in self.channels}
         for cid, t, data in self.messages:
             out[cid].append((t, data))
+        return out
+
+    def topic_counts(self) -> dict[str, int]:
+        """Messages per topic name (every declared channel)."""
+        out: dict[str, int] = {}
+        for cid, ch in self.channels.items():
+            out[ch.topic] = out.get(ch.topic, 0) + self.counts.get(cid, 0)
         return out
 
     def warnings(self) -> list[str]:
@@ -159,8 +192,13 @@ class Flight:
     tilt_setpoint_rate: np.ndarray  # [N, 4] rad/s
     status: dict[str, np.ndarray] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
-    raw_odom: list[bytes] = field(default_factory=list, repr=False)
     skipped: list[Skip] = field(default_factory=list)  # what could not be read (corrupt parts)
+    _raw: _RawOdom = field(default_factory=lambda: _RawOdom(rows=[]), repr=False)
+
+    @property
+    def raw_odom(self) -> list[bytes]:
+        """The CDR bytes of each row's ``odom`` message (read from the bag again on first use)."""
+        return self._raw.get()
 
     @property
     def steps(self) -> int:
@@ -352,14 +390,17 @@ def _check_other(op: int, c: _Cursor) -> None:
         raise _Bad(f"unknown record opcode 0x{op:02x}")
 
 
-def _chunk_records(raw: bytes) -> tuple[list[Schema], list[Channel], list[tuple[int, int, bytes]]]:
-    """The schemas, channels and messages (channel id, log time [ns], data) in a chunk's
-    uncompressed data; raises ``_Bad`` if any record in it does not parse."""
+def _chunk_records(
+    raw: bytes, pos: int = 0, size: int | None = None
+) -> tuple[list[Schema], list[Channel], list[tuple[int, int, int, int]]]:
+    """The schemas, channels and messages (channel id, log time [ns], data offset, data length)
+    in ``raw[pos:size]`` (a chunk's uncompressed data), record by record; raises ``_Bad`` if
+    any record in it does not parse."""
     schemas: list[Schema] = []
     channels: list[Channel] = []
-    msgs: list[tuple[int, int, bytes]] = []
+    msgs: list[tuple[int, int, int, int]] = []
     rec, msg, append = _REC.unpack_from, _MSG.unpack_from, msgs.append
-    pos, size = 0, len(raw)
+    size = len(raw) if size is None else size
     while pos < size:
         if size - pos < 9:
             raise _Bad("a record inside the chunk is cut short")
@@ -371,12 +412,196 @@ def _chunk_records(raw: bytes) -> tuple[list[Schema], list[Channel], list[tuple[
             if n < 22:
                 raise _Bad("a message record inside the chunk is too short")
             cid, _, log_time, _ = msg(raw, body)
-            append((cid, log_time, raw[body + 22 : end]))
+            append((cid, log_time, body + 22, n - 22))
         elif op == Op.SCHEMA or op == Op.CHANNEL:
             rec_ = _parse(op, _Cursor(raw, body, end))
             (schemas if op == Op.SCHEMA else channels).append(rec_)
         pos = end
     return schemas, channels, msgs
+
+
+_WALK_ERRORS = {
+    records.CUT_SHORT: "a record inside the chunk is cut short",
+    records.PAST_END: "a record inside the chunk runs past its end",
+    records.SHORT_MESSAGE: "a message record inside the chunk is too short",
+}
+
+
+def _walked_records(raw: bytes, walked: tuple) -> tuple[list[Schema], list[Channel], Block]:
+    """What ``_chunk_records`` reads from a chunk (the same records, the same first error),
+    from the compiled walk of its records (``records.walk``)."""
+    ops, starts, lengths, cids, logs, err, _ = walked
+    schemas: list[Schema] = []
+    channels: list[Channel] = []
+    for i in np.flatnonzero((ops == Op.SCHEMA) | (ops == Op.CHANNEL)).tolist():
+        op, body = int(ops[i]), int(starts[i])
+        rec = _parse(op, _Cursor(raw, body, body + int(lengths[i])))
+        (schemas if op == Op.SCHEMA else channels).append(rec)
+    if err:
+        raise _Bad(_WALK_ERRORS[err])
+    msg = ops == Op.MESSAGE
+    block = Block(
+        raw, np.frombuffer(raw, dtype=np.uint8), cids[msg], logs[msg], starts[msg], lengths[msg]
+    )
+    return schemas, channels, block
+
+
+@dataclass
+class Block:
+    """Messages read from one chunk (or a run of records outside chunks), in file order: the
+    data of message i is ``raw[starts[i] : starts[i] + lengths[i]]``."""
+
+    raw: bytes
+    u8: np.ndarray  # raw as uint8
+    cids: np.ndarray  # int64 channel ids
+    log_times: np.ndarray  # int64 [ns]
+    starts: np.ndarray  # int64
+    lengths: np.ndarray  # int64
+
+    @classmethod
+    def of(cls, raw: bytes, msgs: list[tuple[int, int, int, int]]) -> Block:
+        a = np.array(msgs, dtype=np.int64).reshape(-1, 4)
+        return cls(raw, np.frombuffer(raw, dtype=np.uint8), a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+
+    def __len__(self) -> int:
+        return len(self.cids)
+
+    def data(self, i: int) -> bytes:
+        s = int(self.starts[i])
+        return self.raw[s : s + int(self.lengths[i])]
+
+
+class Sink:
+    """Where a scan delivers the messages it reads, block by block in file order (see
+    ``MessageTable`` for one that keeps them, ``read_flight`` and ``tables.read`` for ones that
+    decode each block as it comes and keep only the numbers)."""
+
+    def start(self, scan: Any) -> None:
+        """Called once before the first block, with the scan (its channels so far)."""
+
+    def block(self, block: Block) -> None:
+        raise NotImplementedError
+
+
+class MessageTable(Sink):
+    """Every message a scan reads, kept (``BagContents.messages``)."""
+
+    def __init__(self) -> None:
+        self.blocks: list[Block] = []
+        self.declared: set[int] | None = None  # set when the scan ends: channels with a record
+
+    def block(self, block: Block) -> None:
+        self.blocks.append(block)
+
+    def tuples(self) -> list[tuple[int, int, bytes]]:
+        """(channel id, log time [ns], data) of every message on a declared channel."""
+        out: list[tuple[int, int, bytes]] = []
+        keep = self.declared
+        for b in self.blocks:
+            raw = b.raw
+            for cid, t, s, n in zip(b.cids.tolist(), b.log_times.tolist(), b.starts.tolist(),
+                                    b.lengths.tolist(), strict=True):  # fmt: skip
+                if keep is None or cid in keep:
+                    out.append((cid, t, raw[s : s + n]))
+        return out
+
+
+_THREADS = min(4, os.cpu_count() or 1)  # chunks decompressed (and checked) at once
+try:  # ISA-L's CRC32 (optional: pip install isal): the same checksum, about 8x faster than zlib's
+    from isal.isal_zlib import crc32 as _crc32
+except ImportError:  # pragma: no cover - depends on the environment
+    _crc32 = zlib.crc32
+_tls = threading.local()
+
+
+def _zstd() -> zstandard.ZstdDecompressor:
+    d = getattr(_tls, "zstd", None)
+    if d is None:
+        d = _tls.zstd = zstandard.ZstdDecompressor()
+    return d
+
+
+def _inflate(buf: Any, head: _ChunkHead) -> tuple[bytes, int]:
+    """A chunk's uncompressed data and its CRC32; raises ``_Bad`` (safe in any thread: the
+    decompression and the CRC release the GIL)."""
+    data = buf[head.data : head.data + head.length]
+    if head.size > _MAX_CHUNK:
+        raise _Bad(f"implausible uncompressed size {head.size}")
+    try:
+        if head.compression == "":
+            raw = bytes(data)
+        elif head.compression == "zstd":
+            raw = _unzstd(data, head.size)
+        elif head.compression == "lz4":
+            import lz4.frame
+
+            raw = lz4.frame.decompress(data)
+        else:
+            raise _Bad(f"unknown compression {head.compression!r}")
+    except (zstandard.ZstdError, RuntimeError, ValueError) as exc:  # lz4: RuntimeError
+        raise _Bad(f"decompression failed ({exc})".replace("\n", " ")) from None
+    if len(raw) != head.size:
+        raise _Bad("the uncompressed size disagrees with the chunk's")
+    return raw, _crc32(raw)
+
+
+def _inflate_walk(buf: Any, head: _ChunkHead, walk: bool) -> tuple[bytes, int, tuple | None]:
+    """``_inflate`` and, with ``walk``, the compiled walk of the chunk's records (both run
+    without the GIL: the reader's threads do them while its main thread decodes)."""
+    raw, crc = _inflate(buf, head)
+    return raw, crc, records.walk(np.frombuffer(raw, dtype=np.uint8)) if walk else None
+
+
+def _unzstd(data: bytes, size: int) -> bytes:
+    if zstandard.frame_content_size(data) == size:
+        return _zstd().decompress(data)
+    out = bytearray()
+    reader = _zstd().stream_reader(data)
+    while piece := reader.read(_PIECE):
+        out += piece
+        if len(out) > size:
+            break
+    return bytes(out)
+
+
+class _Prefetch:
+    """Decompresses the chunks the summary lists ahead of the scan, on ``threads`` threads, a
+    few at a time (memory stays bounded); the scan takes each result when it reaches the chunk,
+    and inflates inline any chunk that is not the one planned there."""
+
+    def __init__(
+        self, buf: Any, plan: list[tuple[int, _ChunkHead]], threads: int, walk: bool
+    ) -> None:
+        self.buf, self.plan, self.walk = buf, plan, walk
+        self.heads = dict(plan)
+        self.pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="bag-inflate")
+        self.window = 2 * threads + 2
+        self.next = 0
+        self.futures: dict[int, Future] = {}
+        self._fill()
+
+    def _fill(self) -> None:
+        while len(self.futures) < self.window and self.next < len(self.plan):
+            pos, head = self.plan[self.next]
+            self.futures[pos] = self.pool.submit(_inflate_walk, self.buf, head, self.walk)
+            self.next += 1
+
+    def take(self, pos: int, head: _ChunkHead) -> tuple[bytes, int, tuple | None] | None:
+        """The planned result for the chunk at ``pos`` (raises its ``_Bad``), or None."""
+        for p in [p for p in self.futures if p < pos]:  # passed by (skipped, resynced)
+            self.futures.pop(p).cancel()
+        f = self.futures.pop(pos, None)
+        if f is None or self.heads.get(pos) != head:
+            if f is not None:
+                f.cancel()
+            return None
+        self._fill()
+        return f.result()
+
+    def close(self) -> None:
+        for f in self.futures.values():
+            f.cancel()
+        self.pool.shutdown(wait=True)
 
 
 # ---- the scan ---------------------------------------------------------------------------------
@@ -385,15 +610,21 @@ def _chunk_records(raw: bytes) -> tuple[list[Schema], list[Channel], list[tuple[
 class _Scan:
     """One pass over an MCAP file held in ``buf`` (see ``scan_bag``)."""
 
-    def __init__(self, path: Path, buf: Any) -> None:
+    def __init__(self, path: Path, buf: Any, sink: Sink, threads: int = _THREADS,
+                 compiled: bool = True) -> None:  # fmt: skip
         self.path, self.buf, self.size = path, buf, len(buf)
+        self.sink, self.threads = sink, threads
+        self.walk = compiled and records.walker() is not None
+        self.counts: Counter[int] = Counter()  # messages read per channel id
+        self.loose: list[tuple[int, int, bytes]] = []  # messages outside chunks, not yet handed on
+        self.prefetch: _Prefetch | None = None
+        sink.start(self)
         self.skipped: list[Skip] = []
         self.profile: str | None = None
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.summary_schemas: dict[int, Schema] = {}
         self.summary_channels: dict[int, Channel] = {}
-        self.messages: list[tuple[int, int, bytes]] = []
         self.metadata: dict[str, dict[str, str]] = {}
         self.chunks = 0
         self.index: dict[int, tuple[int, dict[int, int]]] = {}  # chunk offset -> length, indexes
@@ -402,7 +633,6 @@ class _Scan:
         self.fingerprints: dict[tuple[int, int, int, int], int] = {}  # chunk -> its offset
         self.expect: dict[int, int] = {}  # message index entries still due for the last chunk
         self.pending: Skip | None = None  # a skip whose following index records give its count
-        self._zstd = zstandard.ZstdDecompressor()
 
     # -- framing --
 
@@ -501,68 +731,65 @@ class _Scan:
 
     # -- records --
 
-    def _inflate(self, head: _ChunkHead) -> bytes:
-        data = self.buf[head.data : head.data + head.length]
-        if head.size > _MAX_CHUNK:
-            raise _Bad(f"implausible uncompressed size {head.size}")
-        try:
-            if head.compression == "":
-                raw = bytes(data)
-            elif head.compression == "zstd":
-                raw = self._unzstd(data, head.size)
-            elif head.compression == "lz4":
-                import lz4.frame
-
-                raw = lz4.frame.decompress(data)
-            else:
-                raise _Bad(f"unknown compression {head.compression!r}")
-        except (zstandard.ZstdError, RuntimeError, ValueError) as exc:  # lz4: RuntimeError
-            raise _Bad(f"decompression failed ({exc})".replace("\n", " ")) from None
-        if len(raw) != head.size:
-            raise _Bad("the uncompressed size disagrees with the chunk's")
-        return raw
-
-    def _unzstd(self, data: bytes, size: int) -> bytes:
-        if zstandard.frame_content_size(data) == size:
-            return self._zstd.decompress(data)
-        out = bytearray()
-        reader = self._zstd.stream_reader(data)
-        while piece := reader.read(_PIECE):
-            out += piece
-            if len(out) > size:
-                break
-        return bytes(out)
-
     def _chunk(self, pos: int, end: int, head: _ChunkHead) -> None:
         self.expect, self.pending = {}, None
         try:
-            raw = self._inflate(head)
-            crc = zlib.crc32(raw)
+            got = self.prefetch.take(pos, head) if self.prefetch is not None else None
+            raw, crc, walked = got if got is not None else _inflate_walk(self.buf, head, False)
             if head.crc and crc != head.crc:
                 raise _Bad("CRC mismatch")
-            schemas, channels, msgs = _chunk_records(raw)
+            if self.walk:
+                if walked is None:
+                    walked = records.walk(np.frombuffer(raw, dtype=np.uint8))
+                schemas, channels, block = _walked_records(raw, walked)
+            else:
+                schemas, channels, msgs = _chunk_records(raw)
+                block = Block.of(raw, msgs)
         except _Bad as exc:
             messages = self._indexed_messages(pos, pos + 1) if pos in self.index else None
             skip = Skip("a damaged chunk", pos, end - pos, str(exc), messages)
             self.skipped.append(skip)
             self.pending = skip if messages is None else None
             return
-        counts = Counter(cid for cid, _, _ in msgs)
+        n = np.bincount(block.cids) if len(block) else np.zeros(0, dtype=np.int64)
+        ids = np.flatnonzero(n)
+        counts = dict(zip(ids.tolist(), n[ids].tolist(), strict=True))
         self.expect = dict(counts)
         key = (crc, head.size, head.start, head.end)
         if key in self.fingerprints:
             reason = f"a copy of the chunk at offset {self.fingerprints[key]}"
-            self.skipped.append(Skip("a duplicate chunk", pos, end - pos, reason, len(msgs)))
+            self.skipped.append(Skip("a duplicate chunk", pos, end - pos, reason, len(block)))
             return
         self.fingerprints[key] = pos
-        for s in schemas:
-            self.schemas.setdefault(s.id, s)
+        for sc in schemas:
+            self.schemas.setdefault(sc.id, sc)
         for ch in channels:
             self.channels.setdefault(ch.id, ch)
         for cid in counts:
             self.first_seen.setdefault(cid, pos)
-        self.messages.extend(msgs)
+        self._flush()
+        self.counts.update(counts)
+        self.sink.block(block)
         self.chunks += 1
+
+    def channel(self, cid: int) -> tuple[str, str] | None:
+        """(topic, type) of a channel as known so far, None when no record declares it yet."""
+        ch = self.channels.get(cid) or self.summary_channels.get(cid)
+        if ch is None:
+            return None
+        schema = self.schemas.get(ch.schema_id) or self.summary_schemas.get(ch.schema_id)
+        return ch.topic, schema.name if schema else ""
+
+    def _flush(self) -> None:
+        """Hand the messages read outside chunks so far to the sink (file order)."""
+        if self.loose:
+            datas = [d for _, _, d in self.loose]
+            starts = np.cumsum([0] + [len(d) for d in datas[:-1]])
+            raw = b"".join(datas)
+            msgs = [(c, t, int(s), len(d)) for (c, t, d), s in zip(self.loose, starts, strict=True)]
+            self.counts.update(c for c, _, _ in self.loose)
+            self.loose = []
+            self.sink.block(Block.of(raw, msgs))
 
     def _message_index(self, channel: int, n: int) -> None:
         if self.expect.get(channel) == n:  # one of the last chunk's index records
@@ -582,7 +809,7 @@ class _Scan:
         elif op == Op.MESSAGE_INDEX:
             self._message_index(*head)
         elif op == Op.MESSAGE:
-            self.messages.append(head)
+            self.loose.append(head)
             self.first_seen.setdefault(head[0], pos)
         elif op == Op.SCHEMA:
             self.schemas.setdefault(head.id, head)
@@ -682,23 +909,57 @@ class _Scan:
     # -- result --
 
     def contents(self) -> BagContents:
+        self._flush()
         channels = {**self.summary_channels, **self.channels}
         schemas = {**self.summary_schemas, **self.schemas}
-        messages = self.messages
-        undeclared = Counter(cid for cid, _, _ in messages if cid not in channels)
+        undeclared = {cid: n for cid, n in self.counts.items() if cid not in channels}
         if undeclared:
-            messages = [m for m in messages if m[0] in channels]
             ids = sorted(undeclared)
             what = f"messages on channel id{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}"
             first = min(self.first_seen[cid] for cid in ids)
             reason = f"no readable channel record declares {'them' if len(ids) > 1 else 'it'}"
             self.skipped.append(Skip(what, first, 0, reason, sum(undeclared.values())))
+        counts = {cid: n for cid, n in self.counts.items() if cid in channels}
         return BagContents(
             path=self.path, profile=self.profile, schemas=schemas, channels=channels,
-            messages=messages, metadata=self.metadata, chunks=self.chunks,
+            counts=counts, metadata=self.metadata, chunks=self.chunks,
             indexed_chunks=len(self.index) if self.index else None, skipped=self.skipped,
             truncated=not self.footer,
+            table=self.sink if isinstance(self.sink, MessageTable) else None,
         )  # fmt: skip
+
+    def run(self) -> BagContents:
+        """The whole scan (see ``scan_bag``)."""
+        buf = self.buf
+        if len(buf) < len(MAGIC) and MAGIC.startswith(bytes(buf)):
+            cut = "empty file" if not buf else "cut short inside the MCAP magic"
+            raise BagError(f"{self.path}: {cut} (no records)")
+        if buf[:8] != MAGIC:
+            if not self._valid_at(8, len(buf)) or buf[8] != Op.HEADER:
+                raise BagError(f"{self.path}: not an MCAP file")
+            self.skipped.append(Skip("the leading magic", 0, 8, "it is damaged"))
+        stop = self.summary()
+        if self.threads > 1 and len(self.index) > 1:
+            plan = [(pos, h) for pos in sorted(self.index) if (h := self._chunk_head(pos, stop))]
+            self.prefetch = _Prefetch(buf, plan, self.threads, self.walk)
+        try:
+            self.scan(8, stop)
+        finally:
+            if self.prefetch is not None:
+                self.prefetch.close()
+        return self.contents()
+
+    def _chunk_head(self, pos: int, stop: int) -> _ChunkHead | None:
+        """The head of the chunk record the summary lists at ``pos``, if one is there."""
+        if not 8 <= pos < stop - 9 or self.buf[pos] != Op.CHUNK:
+            return None
+        end = pos + 9 + _REC.unpack_from(self.buf, pos)[1]
+        if end > stop:
+            return None
+        try:
+            return _parse(Op.CHUNK, _Cursor(self.buf, pos + 9, end))
+        except _Bad:
+            return None
 
 
 def _open(file: Path) -> Any:
@@ -709,28 +970,29 @@ def _open(file: Path) -> Any:
         return mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
 
 
-def scan_bag(path: str | Path) -> BagContents:
-    """Everything readable in a bag's MCAP file (see the module docstring). Raises ``BagError``
-    when the file is missing, unreadable or not MCAP."""
+def scan(
+    path: str | Path, sink: Sink, threads: int = _THREADS, compiled: bool = True
+) -> BagContents:
+    """Read a bag's MCAP file, handing its messages to ``sink`` block by block (see the module
+    docstring); ``threads``: chunks decompressed at once; ``compiled``: walk a chunk's records
+    compiled (``records``; False, or without numba: record by record in Python). Raises
+    ``BagError`` when the file is missing, unreadable or not MCAP."""
     file = mcap_file(path)
     try:
         buf = _open(file)
     except OSError as exc:
         raise BagError(f"{file}: cannot read ({exc.strerror or exc})") from None
     try:
-        s = _Scan(file, buf)
-        if len(buf) < len(MAGIC) and MAGIC.startswith(bytes(buf)):
-            cut = "empty file" if not buf else "cut short inside the MCAP magic"
-            raise BagError(f"{file}: {cut} (no records)")
-        if buf[:8] != MAGIC:
-            if not s._valid_at(8, len(buf)) or buf[8] != Op.HEADER:
-                raise BagError(f"{file}: not an MCAP file")
-            s.skipped.append(Skip("the leading magic", 0, 8, "it is damaged"))
-        s.scan(8, s.summary())
-        return s.contents()
+        return _Scan(file, buf, sink, threads, compiled).run()
     finally:
         if isinstance(buf, mmap.mmap):
             buf.close()
+
+
+def scan_bag(path: str | Path, threads: int = _THREADS) -> BagContents:
+    """Everything readable in a bag's MCAP file, every message kept (see the module docstring).
+    Raises ``BagError`` when the file is missing, unreadable or not MCAP."""
+    return scan(path, MessageTable(), threads)
 
 
 # ---- the flight -------------------------------------------------------------------------------
@@ -773,69 +1035,318 @@ def _missing(bag: BagContents, skipped: list[Skip], missing: list[str]) -> BagEr
     return BagError(f"{bag.path}: bag has no messages on required topic(s) {topics}")
 
 
-def read_flight(path: str | Path) -> Flight:
-    """The flight in a bag (see the module docstring for damaged and cut bags)."""
-    bag = scan_bag(path)
+# -- columnar decoding of the flight's topics (see layouts.py) --
+
+_STAMP = ("header.stamp.sec", "header.stamp.nanosec")
+_NAN = Const(float("nan"))
+_ZERO4 = (0.0,) * 4
+_ODOM_PATHS = tuple(
+    [f"pose.pose.position.{a}" for a in "xyz"] + [f"pose.pose.orientation.{a}" for a in "wxyz"]
+    + [f"twist.twist.linear.{a}" for a in "xyz"] + [f"twist.twist.angular.{a}" for a in "xyz"]
+)  # fmt: skip
+
+
+def _names(n: int) -> tuple[str, ...]:
+    return tuple(str(i) for i in range(n))
+
+
+def _joints(
+    d: dict[str, Any], want: Iterable[tuple[str, str]], required: Iterable[str]
+) -> Columns | None:
+    """A JointState's values as ``decode_joint_state`` reads them: (joint, array) pairs, NaN when
+    the array is short, None (undecodable) when a required joint is missing."""
+    index = {n: i for i, n in enumerate(d["name"])}
+    if any(n not in index for n in required):
+        return None
+    src: list[Source] = []
+    for joint, array in want:
+        i = index[joint]
+        src.append(f"{array}[{i}]" if i < len(d[array]) else _NAN)
+    return Columns(_names(len(src)), tuple(src), _STAMP)
+
+
+def _odom_view(d: dict[str, Any]) -> Columns:
+    return Columns(_names(13), _ODOM_PATHS, _STAMP)
+
+
+def _reference_view(d: dict[str, Any]) -> Columns | None:
+    """(x, y, z, yaw) x (value, 1st, 2nd, 3rd derivative) of the first point, as
+    ``decode_reference`` reads them (0 where an array is short)."""
+    names = d["joint_names"]
+    if not d["points"]:
+        return None
+    pt = d["points"][0]
+    src: list[Source] = []
+    for axis in C.REFERENCE_AXES:
+        if axis not in names:
+            return None
+        i = names.index(axis)
+        for f in ("positions", "velocities", "accelerations", "effort"):
+            src.append(f"points[0].{f}[{i}]" if i < len(pt[f]) else Const(0.0))
+    return Columns(_names(16), tuple(src), _STAMP)
+
+
+def _rotor_state_view(d: dict[str, Any]) -> Columns | None:
+    want = ([(j, "velocity") for j in C.ROTOR_JOINTS] + [(j, "position") for j in C.TILT_JOINTS]
+            + [(j, "velocity") for j in C.TILT_JOINTS])  # fmt: skip
+    return _joints(d, want, (*C.ROTOR_JOINTS, *C.TILT_JOINTS))
+
+
+def _tilt_view(d: dict[str, Any]) -> Columns | None:
+    want = [(j, "position") for j in C.TILT_JOINTS] + [(j, "velocity") for j in C.TILT_JOINTS]
+    return _joints(d, want, C.TILT_JOINTS)
+
+
+def _cmd_view(d: dict[str, Any]) -> Columns | None:
+    return _joints(d, [(j, "velocity") for j in C.ROTOR_JOINTS], C.ROTOR_JOINTS)
+
+
+def _status_view(d: dict[str, Any]) -> Columns | None:
+    return _joints(d, [(k, "position") for k in C.STATUS_FIELDS], C.STATUS_FIELDS)
+
+
+def _fb(decode: Any, flat: Any) -> Any:
+    def fallback(data: bytes) -> tuple[int, tuple[str, ...], list[float]]:
+        v = decode(data)
+        values = flat(v)
+        return v[0], _names(len(values)), values
+
+    return fallback
+
+
+@dataclass(frozen=True)
+class _Kind:
+    """One topic ``read_flight`` decodes: its view, the contract's own layout (from the
+    encoder), whether other layouts are learned (topics without a per-message fast path in
+    ``msgs_schema.messages``; the others go message by message to their decoder, as before)."""
+
+    name: str
+    view: View
+    seed: Any
+    grow: bool
+    fallback: Fallback
+
+
+_KINDS = (
+    _Kind(C.ODOM, _odom_view, lambda: M.odom(0, (0.0,) * 3, (1.0, 0, 0, 0), (0.0,) * 3, (0.0,) * 3),
+          False, _fb(M.decode_odom, lambda v: [*v[1], *v[2], *v[3], *v[4]])),
+    _Kind(C.REFERENCE, _reference_view, lambda: M.reference(0, [_ZERO4] * 4), False,
+          _fb(M.decode_reference, lambda v: [x for axis in v[1] for x in axis])),
+    _Kind(C.ROTOR_STATE, _rotor_state_view, lambda: M.rotor_state(0, _ZERO4, _ZERO4, _ZERO4, _ZERO4),
+          True, _fb(M.decode_rotor_state, lambda v: [*v[1], *v[2], *v[3]])),
+    _Kind(C.TILT_SETPOINT, _tilt_view, lambda: M.tilt_setpoint(0, _ZERO4, _ZERO4), False,
+          _fb(M.decode_tilt_setpoint, lambda v: [*v[1], *v[2]])),
+    _Kind(C.ROTOR_CMD, _cmd_view, lambda: M.rotor_cmd(0, _ZERO4, _ZERO4), False,
+          _fb(M.decode_rotor_cmd, lambda v: [*v[1]])),
+    _Kind(C.CONTROLLER_STATUS, _status_view, lambda: M.controller_status(0, (0.0,) * len(C.STATUS_FIELDS)),
+          True, _fb(M.decode_status, lambda v: [v[1][k] for k in C.STATUS_FIELDS])),
+)  # fmt: skip
+
+
+def _kind_of(topic: str, type_name: str) -> _Kind | None:
+    """The contract topic a channel carries (any namespace, the contract's type), as ``_find``."""
+    for k in _KINDS:
+        suffix = k.name if k.name.startswith("/") else "/" + k.name
+        if topic.endswith(suffix) and type_name == C.TOPIC_BY_NAME[k.name].type:
+            return k
+    return None
+
+
+class _FlightSink(Sink):
+    """Decodes the flight's topics block by block as the scan reads them (nothing else is
+    kept). A channel is decoded as what it is when its block arrives; ``consistent`` tells at
+    the end whether the bag's final channel records agree (else the flight is read again)."""
+
+    def __init__(self, resolve: Any = None) -> None:
+        self.resolve = resolve  # cid -> (topic, type) | None; None: ask the scan
+        self.decoders: dict[int, Decoder] = {}
+        self.kinds: dict[int, _Kind | None] = {}
+        self.used: dict[int, tuple[str, str] | None] = {}
+        self.pieces: dict[int, list[Piece]] = {}
+        self.unsure = False  # a channel had messages before any record declared it
+
+    def start(self, scan: Any) -> None:
+        if self.resolve is None:
+            self.resolve = scan.channel
+
+    def _decoder(self, cid: int) -> Decoder | None:
+        if cid not in self.kinds:
+            known = self.resolve(cid)
+            kind = _kind_of(*known) if known is not None else None
+            if known is None:
+                self.unsure = True
+                return None
+            self.used[cid], self.kinds[cid] = known, kind
+            if kind is not None:
+                self.decoders[cid] = Decoder(known[1], kind.view, kind.name, seeds=[kind.seed()],
+                                             grow=kind.grow, fallback=kind.fallback)  # fmt: skip
+                self.pieces[cid] = []
+        return self.decoders.get(cid)
+
+    def block(self, block: Block) -> None:
+        if not len(block):
+            return
+        ids = np.flatnonzero(np.bincount(block.cids))
+        for cid in ids.tolist():
+            dec = self._decoder(cid)
+            if dec is None:
+                continue
+            sel = np.flatnonzero(block.cids == cid) if len(ids) > 1 else slice(None)
+            self.pieces[cid] += dec.block(block.u8, block.starts[sel], block.lengths[sel])
+
+    def consistent(self, bag: BagContents) -> bool:
+        if self.unsure:
+            return False
+        for cid in bag.channels:
+            final = (bag.channels[cid].topic, bag.type_of(cid))
+            if bag.counts.get(cid) and self.used.get(cid, final) != final:
+                return False
+        return True
+
+    def columns(
+        self, bag: BagContents, name: str
+    ) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray, int]:
+        """(channel ids, [M] seq in the channels' messages, [M] stamps, [M, k] values, messages
+        that did not decode) of contract topic ``name``, in ``_find``'s order (channel by
+        channel, file order)."""
+        cids = [cid for cid in _find(bag, name) if cid in self.decoders]
+        seqs, stamps, values, failed, offset = [], [], [], 0, 0
+        for cid in cids:
+            seq, st, _, num, _ = assemble(self.pieces[cid])
+            seqs.append(seq + offset)
+            offset += self.decoders[cid].seen
+            failed += self.decoders[cid].failed
+            if len(seq):
+                stamps.append(st)
+                values.append(num)
+        k = next((v.shape[1] for v in values), 0)
+
+        def cat(parts: list[np.ndarray], empty: np.ndarray) -> np.ndarray:
+            return empty if not parts else parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+        return (cids, cat(seqs, np.empty(0, np.int64)), cat(stamps, np.empty(0, np.int64)),
+                cat(values, np.empty((0, k))), failed)  # fmt: skip
+
+
+@dataclass
+class _RawOdom:
+    """The odometry bytes of a flight's rows: given, or read from the bag again when first
+    asked for (``read_flight`` keeps only numbers): the messages of ``cids`` in the order
+    ``read_flight`` decoded them, rows ``keep`` of that order."""
+
+    rows: list[bytes] | None = None
+    path: Path | None = None
+    stat: tuple[int, int] | None = None
+    cids: tuple[int, ...] = ()
+    keep: np.ndarray | None = None
+
+    def get(self) -> list[bytes]:
+        if self.rows is None:
+            st = os.stat(self.path)  # type: ignore[arg-type]
+            if (st.st_size, st.st_mtime_ns) != self.stat:
+                raise BagError(f"{self.path}: changed since the flight was read (raw odometry)")
+            table = MessageTable()
+            bag = scan(self.path, table)  # type: ignore[arg-type]
+            table.declared = set(self.cids)
+            per: dict[int, list[bytes]] = {cid: [] for cid in self.cids}
+            for cid, _, data in table.tuples():
+                per[cid].append(data)
+            del bag
+            every = [d for cid in self.cids for d in per[cid]]
+            self.rows = [every[i] for i in self.keep.tolist()]  # type: ignore[union-attr]
+        return self.rows
+
+
+def _last_per_row(rows: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, which messages) of the messages that land on a row, the last one for a row that
+    several messages land on (as assigning them one after another would leave it)."""
+    which = np.flatnonzero(valid)
+    r = rows[which]
+    if len(r) > 1 and not (np.diff(r) > 0).all() and len(np.unique(r)) != len(r):
+        _, first_rev = np.unique(r[::-1], return_index=True)
+        pick = np.sort(len(r) - 1 - first_rev)
+        which, r = which[pick], r[pick]
+    return r, which
+
+
+def read_flight(path: str | Path, threads: int = _THREADS) -> Flight:
+    """The flight in a bag (see the module docstring for damaged and cut bags): one row per
+    ``odom`` stamp, the other topics aligned to it by stamp. Decoded by column (``layouts``);
+    equal to the per-message path it replaced (``per_message.read_flight``, held by tests)."""
+    sink = _FlightSink()
+    bag = scan(path, sink, threads)
+    if not sink.consistent(bag):  # channel records that changed under the scan: read again
+        table = MessageTable()
+        bag = scan(path, table, threads)
+        table.declared = set(bag.channels)
+        sink = _FlightSink(
+            lambda cid: (
+                (bag.channels[cid].topic, bag.type_of(cid)) if cid in bag.channels else ("", "")
+            )
+        )
+        for b in table.blocks:
+            keep = np.isin(b.cids, list(bag.channels))
+            sink.block(
+                Block(b.raw, b.u8, b.cids[keep], b.log_times[keep], b.starts[keep], b.lengths[keep])
+            )
     skipped = list(bag.skipped)
     _check_profile(bag, skipped)
-    by_channel = bag.by_channel()
-    counts: dict[str, int] = {}
-    for cid, msgs in by_channel.items():
-        topic = bag.channels[cid].topic
-        counts[topic] = counts.get(topic, 0) + len(msgs)
+    counts = bag.topic_counts()
     undecodable: Counter[str] = Counter()
+    got = {}
+    for k in _KINDS:
+        got[k.name] = sink.columns(bag, k.name)
+        if got[k.name][4]:
+            undecodable[k.name] += got[k.name][4]
+        if k.name == C.REFERENCE:
+            missing = [n for n in (C.ODOM, C.REFERENCE) if not len(got[n][2])]
+            if missing:
+                _undecodable(
+                    Counter({n: undecodable[n] for n in (C.ODOM, C.REFERENCE) if undecodable[n]}),
+                    skipped,
+                )
+                raise _missing(bag, skipped, missing)
+    ocids, oseq, ostamps, ovals, _ = got[C.ODOM]
+    if len(ostamps) > 1 and not (np.diff(ostamps) >= 0).all():
+        order = np.argsort(ostamps, kind="stable")
+        stamps, ovals, oseq = ostamps[order], ovals[order], oseq[order]
+    else:  # (in stamp order already, as a flight is written)
+        stamps = ostamps
+    n = len(stamps)
+    unique = n < 2 or bool((np.diff(stamps) > 0).all())
 
-    def decoded(name: str, decode: Any) -> list[tuple[Any, bytes]]:
-        """(decoded, data) of every message on contract topic ``name`` that decodes."""
-        out: list[tuple[Any, bytes]] = []
-        for cid in _find(bag, name):
-            for _, d in by_channel[cid]:
-                try:
-                    out.append((decode(d), d))
-                except CdrError:
-                    undecodable[name] += 1
+    def aligned(name: str, width: int) -> np.ndarray:
+        """A topic's values on the odom rows: by stamp, NaN where none, the last one where
+        several messages have a row's stamp (as the dict of stamps did)."""
+        _, _, st, vals, _ = got[name]
+        if unique and len(st) == n and np.array_equal(st, stamps):
+            return vals  # one message per row, in order (a whole flight)
+        out = np.full((n, width), np.nan)
+        if len(st):
+            row = np.searchsorted(stamps, st, side="right") - 1
+            valid = row >= 0
+            valid[valid] = stamps[row[valid]] == st[valid]
+            r, which = _last_per_row(row, valid)
+            out[r] = vals[which]
         return out
 
-    odom_msgs = decoded(C.ODOM, M.decode_odom)
-    ref_msgs = decoded(C.REFERENCE, M.decode_reference)
-    missing = [n for n, got in ((C.ODOM, odom_msgs), (C.REFERENCE, ref_msgs)) if not got]
-    if missing:
-        _undecodable(undecodable, skipped)
-        raise _missing(bag, skipped, missing)
-    odom = sorted(((*v, d) for v, d in odom_msgs), key=lambda r: r[0])
-    stamps = np.array([r[0] for r in odom], dtype=np.int64)
-    index = {s: i for i, s in enumerate(stamps.tolist())}
-    n = len(stamps)
-    ref = np.full((n, 4, 4), np.nan)
-    for (s, axes), _ in ref_msgs:
-        if s in index:
-            ref[index[s]] = axes
-    rs, tilt, trate = (np.full((n, 4), np.nan) for _ in range(3))
-    for (s, w, a, ad), _ in decoded(C.ROTOR_STATE, M.decode_rotor_state):
-        if s in index:
-            i = index[s]
-            rs[i], tilt[i], trate[i] = w, a, ad
-    tsp, tsr = np.full((n, 4), np.nan), np.full((n, 4), np.nan)
-    for (s, a, ad), _ in decoded(C.TILT_SETPOINT, M.decode_tilt_setpoint):
-        if s in index:
-            tsp[index[s]], tsr[index[s]] = a, ad
-    cmd = np.full((n, 4), np.nan)
-    for (s, w, _), _ in decoded(C.ROTOR_CMD, M.decode_rotor_cmd):
-        if s in index:
-            cmd[index[s]] = w
-    status = {k: np.full(n, np.nan) for k in C.STATUS_FIELDS}
-    for (s, vals), _ in decoded(C.CONTROLLER_STATUS, M.decode_status):
-        if s in index:
-            for k, v in vals.items():
-                status[k][index[s]] = v
+    ref = aligned(C.REFERENCE, 16).reshape(n, 4, 4)
+    rsv = aligned(C.ROTOR_STATE, 12)
+    tsv = aligned(C.TILT_SETPOINT, 8)
+    cmd = aligned(C.ROTOR_CMD, 4)
+    stv = aligned(C.CONTROLLER_STATUS, len(C.STATUS_FIELDS))
+    status = {k: stv[:, i] for i, k in enumerate(C.STATUS_FIELDS)}
     _undecodable(undecodable, skipped)
+    file = bag.path
+    st = os.stat(file)
+    raw = _RawOdom(path=file, stat=(st.st_size, st.st_mtime_ns), cids=tuple(ocids), keep=oseq)
     return Flight(
         path=bag.path, truncated=bag.truncated, counts=counts, t=stamps / 1e9,
-        position=np.array([r[1] for r in odom]), orientation=np.array([r[2] for r in odom]),
-        velocity_body=np.array([r[3] for r in odom]), rates_body=np.array([r[4] for r in odom]),
-        reference=ref, rotor_speed=rs, tilt=tilt, tilt_rate=trate, rotor_cmd=cmd, tilt_setpoint=tsp,
-        tilt_setpoint_rate=tsr, status=status,
-        metadata=bag.metadata, raw_odom=[r[5] for r in odom], skipped=skipped,
+        position=ovals[:, 0:3], orientation=ovals[:, 3:7], velocity_body=ovals[:, 7:10],
+        rates_body=ovals[:, 10:13], reference=ref, rotor_speed=rsv[:, 0:4], tilt=rsv[:, 4:8],
+        tilt_rate=rsv[:, 8:12], rotor_cmd=cmd, tilt_setpoint=tsv[:, 0:4],
+        tilt_setpoint_rate=tsv[:, 4:8], status=status, metadata=bag.metadata,
+        skipped=skipped, _raw=raw,
     )  # fmt: skip
 
 

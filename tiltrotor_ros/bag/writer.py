@@ -94,6 +94,9 @@ class BagWriter:
     # with ``fast``: threads that compress closed chunks (None: two when there are two CPUs;
     # 0: in the writing thread, each chunk on disk as soon as it closes, as the library does)
     compress_threads: int | None = None
+    # lockstep: the lockstep topics, log time = publish time = stamp; free: the free-running
+    # topics with their QoS, log time = reception (the recorder's), publish time = the sender's
+    timing: str = "lockstep"
     _channels: dict[str, _Channel] = field(default_factory=dict)
     _first: int | None = None
     _last: int = 0
@@ -102,7 +105,8 @@ class BagWriter:
     @classmethod
     def create(cls, path: str | Path, namespace: str = C.DEFAULT_NAMESPACE, overwrite: bool = False,
                chunk_size: int = 1 << 20, run_metadata: dict[str, str] | None = None,
-               fast: bool = False, compress_threads: int | None = None) -> BagWriter:  # fmt: skip
+               fast: bool = False, compress_threads: int | None = None,
+               timing: str = "lockstep") -> BagWriter:  # fmt: skip
         p = Path(path)
         if p.exists() and any(p.iterdir()) and not overwrite:
             raise BagExistsError(
@@ -118,6 +122,7 @@ class BagWriter:
             run_metadata=dict(run_metadata or {}),
             fast=fast,
             compress_threads=compress_threads,
+            timing=timing,
         )
         w._open()
         return w
@@ -139,7 +144,7 @@ class BagWriter:
             )
         self._writer.start(profile="ros2", library=f"tiltrotor_ros {__version__} (mcap-python)")
         self._schemas: dict[str, int] = {}
-        for t in C.TOPICS:
+        for t in C.topics(self.timing):
             self._register(t)
         self._write_metadata_yaml()  # a bag cut short still has one (with the counts at start)
 
@@ -159,7 +164,7 @@ class BagWriter:
 
     def _optional(self, topic: str) -> _Channel:
         """An optional contract topic's channel, registered with its first message."""
-        for t in C.OPTIONAL_TOPICS:
+        for t in C.topics(self.timing, optional=True):
             if C.resolve(t.name, self.namespace) == topic:
                 return self._register(t)
         raise KeyError(f"{topic} is not a topic of the contract")
@@ -167,15 +172,23 @@ class BagWriter:
     def topics(self) -> list[str]:
         return list(self._channels)
 
-    def write(self, topic: str, stamp_ns: int, data: bytes) -> None:
+    def write(self, topic: str, stamp_ns: int, data: bytes, log_time: int | None = None,
+              publish_time: int | None = None) -> None:  # fmt: skip
+        """One message; log and publish time default to its stamp (lockstep's bags)."""
         ch = self._channels.get(topic) or self._optional(topic)
+        log = stamp_ns if log_time is None else log_time
         self._writer.add_message(
-            ch.id, log_time=stamp_ns, data=data, publish_time=stamp_ns, sequence=ch.count
-        )
+            ch.id, log_time=log, data=data,
+            publish_time=stamp_ns if publish_time is None else publish_time, sequence=ch.count,
+        )  # fmt: skip
         ch.count += 1
-        if self._first is None:
-            self._first = stamp_ns
-        self._last = max(self._last, stamp_ns)
+        if self._first is None or log < self._first:
+            self._first = log
+        self._last = max(self._last, log)
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record (e.g. what the recorder counted as lost), before ``close``."""
+        self._writer.add_metadata(name, dict(data))
 
     def write_steps(self, topics: Sequence[str], sizes: Sequence[int], stamps: np.ndarray,
                     fill: Callable[[int, int, list[np.ndarray]], None],

@@ -1,20 +1,23 @@
-"""``tiltrotor bag``: what a bag holds (``info``) and a clean copy of a damaged one (``recover``)."""
+"""``tiltrotor bag``: what a bag holds (``info``), a clean copy of a damaged one (``recover``),
+its topics as tables for data frames (``export``)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections import Counter
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..bag.reader import BagContents, BagError, scan_bag, skipped_messages
-from ..bag.repair import recover_to
-from ..bag.writer import BagExistsError
-from .common import CliError, not_empty, print_json
+from .commands import help_of
+from .common import CliError, not_empty, output_dir, print_json
+
+if TYPE_CHECKING:
+    from ..bag.reader import BagContents
+
+HELP = help_of("bag")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    ap = sub.add_parser("bag", help="inspect a bag, or recover what is readable in a damaged one")
+    ap = sub.add_parser("bag", help=HELP)
     ap.set_defaults(func=lambda args: (ap.print_help(), 0)[1])  # `tiltrotor bag` alone
     bsub = ap.add_subparsers(dest="bag_command", metavar="SUBCOMMAND")
     p_info = bsub.add_parser("info", help="status (ok | truncated | corrupt), chunks, counts")
@@ -28,6 +31,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        help="replace OUT if it holds a bag (as sim and fly; --force: the same)")  # fmt: skip
     p_rec.add_argument("--json", action="store_true", help="print one JSON object")
     p_rec.set_defaults(func=run_recover)
+    p_exp = bsub.add_parser("export", help="write each topic as a table (Parquet or CSV) for data frames",
+                            description="One table per topic in DIR (<topic>.parquet or <topic>.csv): "
+                            "log_time_s, stamp_s and the message's numbers under unit-suffixed names "
+                            "(x_m, omega_1_rad_s, ...); pandas, polars and pyarrow read them.")  # fmt: skip
+    p_exp.add_argument("bag", help="bag directory (rosbag2 layout) or .mcap file")
+    p_exp.add_argument(
+        "--out", required=True, metavar="DIR", help="folder for the tables (made if missing)"
+    )
+    p_exp.add_argument("--format", choices=("parquet", "csv"), default=None,
+                       help="parquet (needs pyarrow) or csv (default: parquet when pyarrow is installed)")  # fmt: skip
+    p_exp.add_argument("--overwrite", action="store_true", help="replace tables already in DIR")
+    p_exp.add_argument("--json", action="store_true", help="print one JSON object")
+    p_exp.set_defaults(func=run_export)
 
 
 def _warn(lines: list[str]) -> None:
@@ -36,33 +52,63 @@ def _warn(lines: list[str]) -> None:
 
 
 def _lost(skipped: list) -> str:
+    from ..bag.reader import skipped_messages
+
     n, more = skipped_messages(skipped)
     return f"{n}{' + an unknown number of' if more else ''} messages skipped"
 
 
-def info(bag: BagContents) -> dict[str, Any]:
-    """A JSON-able summary of a scanned bag."""
-    counts = Counter(cid for cid, _, _ in bag.messages)
+def info(bag: BagContents, times: tuple[int, int] | None = None) -> dict[str, Any]:
+    """A JSON-able summary of a scanned bag; ``times``: the first and last log time [ns] (else
+    from its messages)."""
     topics: dict[str, dict[str, Any]] = {}
     for cid, ch in bag.channels.items():
         t = topics.setdefault(ch.topic, {"type": bag.type_of(cid), "messages": 0})
-        t["messages"] += counts.get(cid, 0)
-    stamps = [t for _, t, _ in bag.messages]
+        t["messages"] += bag.counts.get(cid, 0)
+    if times is None and bag.table is not None:
+        stamps = [t for _, t, _ in bag.messages]
+        times = (min(stamps), max(stamps)) if stamps else None
     return {
         "bag": str(bag.path), "status": bag.status, "truncated": bag.truncated,
         "profile": bag.profile, "chunks_read": bag.chunks, "chunks_indexed": bag.indexed_chunks,
-        "messages": len(bag.messages),
-        "start_ns": min(stamps) if stamps else None, "end_ns": max(stamps) if stamps else None,
+        "messages": sum(bag.counts.values()),
+        "start_ns": times[0] if times else None, "end_ns": times[1] if times else None,
         "topics": topics, "skipped": [s.as_dict() for s in bag.skipped],
     }  # fmt: skip
 
 
+def _scan_times(path: str) -> tuple[BagContents, tuple[int, int] | None]:
+    """The bag's contents (no messages kept) and the first and last log time of its messages
+    on declared channels."""
+    import numpy as np
+
+    from ..bag.reader import Sink, scan
+
+    class Times(Sink):
+        def __init__(self) -> None:
+            self.span: dict[int, tuple[int, int]] = {}
+
+        def block(self, block: Any) -> None:
+            for cid in np.unique(block.cids).tolist():
+                t = block.log_times[block.cids == cid]
+                lo, hi = int(t.min()), int(t.max())
+                old = self.span.get(cid, (lo, hi))
+                self.span[cid] = (min(lo, old[0]), max(hi, old[1]))
+
+    sink = Times()
+    bag = scan(path, sink)
+    spans = [v for cid, v in sink.span.items() if cid in bag.channels]
+    return bag, ((min(a for a, _ in spans), max(b for _, b in spans)) if spans else None)
+
+
 def run_info(args: argparse.Namespace) -> int:
+    from ..bag.reader import BagError
+
     try:
-        bag = scan_bag(args.bag)
+        bag, times = _scan_times(args.bag)
     except BagError as exc:
         raise CliError(str(exc)) from None
-    s = info(bag)
+    s = info(bag, times)
     if args.json:
         print_json(s)
         return 0
@@ -81,6 +127,10 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_recover(args: argparse.Namespace) -> int:
+    from ..bag.reader import BagError
+    from ..bag.repair import recover_to
+    from ..bag.writer import BagExistsError
+
     not_empty(args.out, "OUT")
     try:
         r = recover_to(args.src, args.out, overwrite=args.force)
@@ -106,4 +156,35 @@ def run_recover(args: argparse.Namespace) -> int:
     why = f": {_lost(r.skipped)}" if r.skipped else ""
     print(f"wrote {r.path}: {total} messages on {sum(1 for n in r.counts.values() if n)} topics "
           f"from {args.src} ({r.source_status}{why})")  # fmt: skip
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from ..bag.export import PARQUET_MISSING, ExportError, default_format, export, have_pyarrow
+    from ..bag.reader import BagError
+    from ..bag.tables import read
+
+    out = output_dir(args.out, "--out")
+    fmt = args.format or default_format()
+    if fmt == "parquet" and not have_pyarrow():
+        raise CliError(PARQUET_MISSING)
+    try:
+        tables = read(args.bag)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    _warn([f"{args.bag}: {s.describe()}" for s in tables.skipped])
+    try:
+        files = export(tables, out, fmt, overwrite=args.overwrite)
+    except ExportError as exc:
+        raise CliError(str(exc)) from None
+    except OSError as exc:
+        raise CliError(f"--out {out}: cannot write the tables ({exc.strerror or exc})") from None
+    rows = {name: (t, f) for (name, t), f in zip(tables.tables.items(), files, strict=True)}
+    if args.json:
+        print_json({"bag": str(tables.path), "status": tables.status, "format": fmt, "tables": {
+            name: {"file": str(f), "topic": t.topic, "type": t.type, "rows": len(t),
+                   "columns": list(t.as_dict())} for name, (t, f) in rows.items()}})  # fmt: skip
+        return 0
+    for t, f in rows.values():
+        print(f"wrote {f} ({len(t)} rows, {len(t.as_dict())} columns: {t.topic})")
     return 0

@@ -1,33 +1,27 @@
 """Shared CLI plumbing: one-line errors with exit status 2, run flags, output paths, plots,
-notes about the score, JSON output."""
+notes about the score, JSON output. (Imported by every command's parser: what it needs of the
+configuration, numpy included, it imports inside the functions that use it.)"""
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NoReturn
 
-from ..config import RunConfig
-from ..core import fields
+from .commands import EXIT_USAGE, CliError, one_line
+
+TYPE_CHECKING = False  # (typing.TYPE_CHECKING without importing typing: --help stays quick)
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import Any, NoReturn
+
+    from ..config import RunConfig
+    from ..core import fields
 
 EXIT_FAILED = 1
-EXIT_USAGE = 2
 PLOT_FORMATS = (".png", ".pdf", ".svg")  # what --plot PATH writes (by its suffix)
-
-
-class CliError(Exception):
-    """A user error: printed as one line, exit status 2."""
-
-
-def one_line(message: str) -> str:
-    """``message`` as one printable line: control characters (a newline in a value the user
-    typed, say) are written as escapes."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(message))
 
 
 def fail(message: str) -> NoReturn:
@@ -117,6 +111,9 @@ RUN_GROUPS = (
 def add_run_flags(ap: argparse.ArgumentParser) -> None:
     """A flag for every declared field of ``RunConfig`` (``core.fields``): the flags that
     define one flight, shared by ``sim`` and ``fly``."""
+    from ..config import RunConfig
+    from ..core import fields
+
     run_leaves = fields.leaves(RunConfig, exposed_only=True)
     for title, member in RUN_GROUPS:
         g = ap.add_argument_group(title)
@@ -128,6 +125,9 @@ def add_run_flags(ap: argparse.ArgumentParser) -> None:
 def _flag_names() -> dict[str, str]:
     """{"RunConfig.period_s": "--period", "ControllerConfig.kp": "--kp", ...}: how the declared
     fields' validation names a value, and the flag that sets it."""
+    from ..config import RunConfig
+    from ..core import fields
+
     out = {}
     for leaf in fields.leaves(RunConfig, exposed_only=True):
         cls: Any = RunConfig
@@ -147,6 +147,9 @@ def in_flag_terms(message: str) -> str:
 
 def run_config_from_args(args: argparse.Namespace) -> RunConfig:
     """The RunConfig of the given flags (the others keep their declared defaults)."""
+    from ..config import RunConfig
+    from ..core import fields
+
     given = {leaf.name: getattr(args, leaf.name) for leaf in fields.leaves(RunConfig, exposed_only=True)
              if hasattr(args, leaf.name)}  # fmt: skip
     try:
@@ -162,6 +165,7 @@ def compile_notice() -> None:
     install or an edit of the core; later runs load them from the cache)."""
     from ..core import jit
 
+    jit.load()  # numba and the cache folder (NEW_CACHE says whether this run made it)
     if jit.ENABLED and jit.NEW_CACHE and not getattr(compile_notice, "done", False):
         compile_notice.done = True  # type: ignore[attr-defined]
         print(f"tiltrotor: compiling the core's kernels into {jit.cache_dir()} (first run after an "
@@ -170,6 +174,8 @@ def compile_notice() -> None:
 
 
 def print_json(obj: Any) -> None:
+    import json
+
     print(json.dumps(obj, indent=None, sort_keys=False, allow_nan=False))
 
 

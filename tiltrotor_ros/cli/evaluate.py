@@ -1,42 +1,53 @@
-"""``tiltrotor eval``: the paper's metric and companions from a bag, no ROS needed."""
+"""``tiltrotor eval``: the paper's metric and companions from a bag, no ROS needed; several bags
+(or folders of them) at once on all cores, one row each."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
+from typing import Any
 
-from ..bag.evaluate import evaluate
-from ..bag.reader import BagError, mcap_file, read_flight, skipped_messages
-from ..core.metrics import SUP_START_S
+from .commands import help_of
 from .common import (
     BAG_HINT,
     CliError,
     non_negative_float,
     note,
     output_dir,
+    positive_int,
     print_json,
     require_plotting,
     sup_note,
     warn,
 )
-from .progress import Activity, wanted
 
 LARGE_BAG_BYTES = 8 << 20  # show that reading goes on for bags above this size
+HELP = help_of("eval")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    ap = sub.add_parser("eval", help="evaluate a recorded flight (bag directory or .mcap)",
+    from ..core.metrics import SUP_START_S
+
+    ap = sub.add_parser("eval", help=HELP,
                         description="The paper's metric (eqs. 21-22) and its companions from a bag "
                         "written by fly or sim --bag; no ROS needed.")  # fmt: skip
-    ap.add_argument("bag", help="bag directory (rosbag2 layout) or .mcap file")
+    ap.add_argument("bag", nargs="+", metavar="BAG",
+                    help="bag directory (rosbag2 layout) or .mcap file; several, or a folder of bag "
+                    "directories, are evaluated on all cores, one row (--json: one JSON line) each")  # fmt: skip
     # --from: the option's old name, kept as a deprecated alias (scripts and tests use it).
     ap.add_argument("--sup-start", "--from", dest="sup_start", type=non_negative_float, default=None,
                     metavar="S", help="start of the supremum, eq. (21) [s] (default: the flight's own, "
                     f"as recorded in the bag; {SUP_START_S:g}, the paper's, when the bag has none); "
                     "--from is its deprecated old name")  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--plot", metavar="DIR", help="write PNG plots of the flight into DIR")
+    ap.add_argument(
+        "--plot", metavar="DIR", help="write PNG plots of the flight into DIR (one bag)"
+    )
+    ap.add_argument("--jobs", type=positive_int, default=None, metavar="N",
+                    help="bags evaluated at once (default: all cores)")  # fmt: skip
     ap.set_defaults(func=run)
 
 
@@ -50,7 +61,36 @@ def recorded_sup_start(flight) -> float | None:
     return v if v >= 0 and v == v and v != float("inf") else None
 
 
+def bags_of(args: list[str]) -> list[str]:
+    """The bags named: a folder that holds no ``.mcap`` itself stands for the bag directories
+    in it (sorted); anything else for itself."""
+    out: list[str] = []
+    for a in args:
+        p = Path(a)
+        if p.is_dir() and not any(p.glob("*.mcap")):
+            inner = sorted(str(q) for q in p.iterdir() if q.is_dir() and any(q.glob("*.mcap")))
+            out += inner or [a]
+        else:
+            out.append(a)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
+    bags = bags_of(args.bag)
+    if len(bags) == 1 and args.bag == bags:
+        args.bag = bags[0]
+        return _run_one(args)
+    if args.plot is not None:
+        raise CliError("--plot: give one bag (the plots are of one flight)")
+    return _run_many(args, bags)
+
+
+def _run_one(args: argparse.Namespace) -> int:
+    from ..bag.evaluate import evaluate
+    from ..bag.reader import BagError, mcap_file, read_flight, skipped_messages
+    from ..core.metrics import SUP_START_S
+    from .progress import Activity, wanted
+
     plot_dir = output_dir(args.plot, "--plot") if args.plot is not None else None
     show = wanted(json_output=args.json)
     try:
@@ -112,4 +152,73 @@ def run(args: argparse.Namespace) -> int:
         note(s["sup_error_note"])
     if plot_error:
         raise CliError(plot_error)
+    return 0
+
+
+# ---- many bags ---------------------------------------------------------------------------------
+
+
+def evaluate_bag(
+    bag: str, sup_start: float | None, threads: int = 1
+) -> tuple[dict[str, Any], list[str]]:
+    """One bag's row (``tiltrotor eval --json``'s object; ``status`` ``error`` with ``error``
+    when it cannot be evaluated) and its warnings. Runs in a worker process."""
+    from ..bag.evaluate import evaluate
+    from ..bag.reader import BagError, read_flight
+    from ..core.metrics import SUP_START_S
+
+    try:
+        flight = read_flight(bag, threads=threads)
+        start = sup_start
+        if start is None:
+            start = recorded_sup_start(flight)
+            start = SUP_START_S if start is None else start
+        s = evaluate(flight, start)
+    except BagError as exc:
+        return {"bag": bag, "status": "error", "error": str(exc)}, []
+    except Exception as exc:
+        return {"bag": bag, "status": "error", "error": f"{type(exc).__name__}: {exc}"}, []
+    last_t = float(flight.t[-1]) if flight.steps else None
+    s["sup_error_note"] = sup_note(
+        s["sup_error_m"], last_t, s["sim_time_s"], start, "the flight", BAG_HINT
+    )
+    return s, flight.warnings
+
+
+def _cell(v: float | None, fmt: str) -> str:
+    return "n/a" if v is None else format(v, fmt)
+
+
+def _run_many(args: argparse.Namespace, bags: list[str]) -> int:
+    """Every bag on its own worker process (all cores, or ``--jobs``), rows printed in the
+    order given as they are done; exit status 2 when a bag could not be evaluated."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = min(args.jobs or os.cpu_count() or 1, len(bags))
+    errors = 0
+    width = max(len(b) for b in bags)
+    if not args.json:
+        print(f"{'bag':{width}s}  {'steps':>7s}  {'sim s':>7s}  {'sup e m':>8s}  {'rms e m':>8s}  "
+              f"{'min|det|':>8s}  {'sing.':>5s}  status")  # fmt: skip
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        rows = pool.map(evaluate_bag, bags, [args.sup_start] * len(bags), chunksize=1)
+        for name, (s, warnings) in zip(bags, rows, strict=True):
+            for w in warnings:
+                warn(w)
+            errors += s["status"] == "error"
+            if args.json:
+                print_json(s)
+            elif s["status"] == "error":
+                print(f"{name:{width}s}  {'-':>7s}  {'-':>7s}  {'-':>8s}  {'-':>8s}  {'-':>8s}  {'-':>5s}  "
+                      f"error: {s['error']}")  # fmt: skip
+            else:
+                print(f"{name:{width}s}  {s['steps']:7d}  {s['sim_time_s']:7.3f}  "
+                      f"{_cell(s['sup_error_m'], '8.4f')}  {_cell(s['rms_error_m'], '8.4f')}  "
+                      f"{_cell(s['min_abs_det_normalized'], '8.3g')}  {s['singular_events']:5d}  "
+                      f"{s['status']}")  # fmt: skip
+            sys.stdout.flush()
+    if errors:
+        print(f"tiltrotor eval: {errors} of {len(bags)} bag(s) could not be evaluated (status error)",
+              file=sys.stderr)  # fmt: skip
+        return 2
     return 0

@@ -6,8 +6,9 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-from ..graph.parameters import EXECUTORS
+from .commands import help_of
 from .common import (
     CliError,
     add_run_flags,
@@ -21,14 +22,18 @@ from .common import (
     run_config_from_args,
     sup_note,
 )
-from .progress import Progress, wanted
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
 
 
+HELP = help_of("fly")
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    ap = sub.add_parser("fly", help="fly one run through the ROS 2 node graph, record and evaluate it",
+    from ..graph.parameters import EXECUTORS
+
+    ap = sub.add_parser("fly", help=HELP,
                         description="Start the five nodes as processes on a ROS domain of their own "
                         "(localhost-only discovery), fly, stop everything in order, evaluate the bag.")  # fmt: skip
     add_run_flags(ap)
@@ -86,7 +91,7 @@ class _Progress:
 
     def __init__(self, enabled: bool) -> None:
         self.enabled = enabled
-        self.bar: Progress | None = None
+        self.bar: Any = None  # a progress.Progress once the flight reports
 
     def notice(self, line: str) -> None:
         text = f"[fly] {line}"
@@ -97,6 +102,8 @@ class _Progress:
 
     def __call__(self, t: float, total: float) -> None:
         if self.bar is None:
+            from .progress import Progress
+
             self.bar = Progress("fly", total, enabled=self.enabled)
         self.bar.update(t)
 
@@ -105,8 +112,33 @@ class _Progress:
             self.bar.close()
 
 
+def free_lines(ev: dict) -> list[str]:
+    """What a free-running flight's evaluation says of its timing, for people (bag.free_eval)."""
+    out = []
+    e2e, plant = ev.get("end_to_end") or {}, ev.get("plant") or {}
+    if e2e.get("n"):
+        out.append(f"odom -> applied command: p50 {e2e['p50_ms']} ms, p99 {e2e['p99_ms']} ms, max "
+                   f"{e2e['max_ms']} ms; {e2e['late']} late (> 0.2 ms), {e2e['lost']} lost (> 1 ms) "
+                   f"of {e2e['n']}")  # fmt: skip
+    if plant:
+        on = plant.get("on_time_fraction")
+        out.append(f"plant loop: {plant.get('cycles')} cycles, {plant.get('missed_cycles')} missed "
+                   f"({'n/a' if on is None else f'{100 * on:.2f} %'} on time), "
+                   f"{plant.get('stale_command_cycles')} with a stale command")  # fmt: skip
+    episodes = ev.get("failsafe_episodes") or []
+    if episodes:
+        what = ", ".join(f"{e['node']} {e['what']} at {e['from_s']:.3f}-{e['to_s']:.3f} s"
+                         for e in episodes[:6])  # fmt: skip
+        more = f" (+{len(episodes) - 6} more)" if len(episodes) > 6 else ""
+        out.append(f"fail-safe episodes: {what}{more}")
+    else:
+        out.append("fail-safe episodes: none")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     from ..orchestrate import FlightError, fly
+    from .progress import wanted
 
     cfg = run_config_from_args(args)  # validates the gait too
     table = cfg.gait_table()
@@ -145,6 +177,9 @@ def run(args: argparse.Namespace) -> int:
                 f"  paced at {args.real_time:g}x real time: steps began late by p50 "
                 f"{p['p50_s'] * 1e3:.2f} ms, p99 {p['p99_s'] * 1e3:.2f} ms, max {p['max_s'] * 1e3:.2f} ms"
             )
+        if result.timing == "free":
+            for line in free_lines(ev):
+                print(f"  {line}")
         rss = [p["peak_rss_mb"] for p in result.processes.values() if p]
         if rss:
             print(f"  nodes: peak RSS {min(rss):.0f}-{max(rss):.0f} MB, CPU "

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
 
-from ..gaits import GAIT_NAMES, Gait, GaitFileError, load_gait, load_gait_file
-from ..gaits.schedule import MIN_PERIOD_S
-from ..gaits.singularity import analyze, find_scale
+from .commands import help_of
 from .common import (
     CliError,
     finite_float,
@@ -19,12 +18,19 @@ from .common import (
     scale_int,
 )
 
+if TYPE_CHECKING:
+    from ..gaits import Gait
+
+HELP = help_of("gait")
+
 # The gait commands sample one period every 1 ms: longer periods than this are refused here
 # (sim and fly take up to gaits.schedule.MAX_PERIOD_S, sampling only the flown steps).
 MAX_SAMPLED_PERIOD_S = 1000.0
 
 
 def _gait_source(ap: argparse.ArgumentParser, scale: bool = True) -> None:
+    from ..gaits import GAIT_NAMES
+
     ap.add_argument("gait", nargs="?", metavar="GAIT",
                     help=f"shipped gait: {', '.join(GAIT_NAMES)}")  # fmt: skip
     ap.add_argument("--gait", dest="gait_opt", metavar="GAIT", choices=GAIT_NAMES,
@@ -41,7 +47,7 @@ def _gait_source(ap: argparse.ArgumentParser, scale: bool = True) -> None:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    ap = sub.add_parser("gait", help="gait tables and their singularity analysis",
+    ap = sub.add_parser("gait", help=HELP,
                         description="The shipped gaits (reconstructions of the paper's) and gait "
                         "files: sample them, analyze their singularities, find a safe scale.")  # fmt: skip
     ap.set_defaults(func=lambda args: (ap.print_help(), 0)[1])
@@ -81,6 +87,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _load(args: argparse.Namespace, scale: int | None) -> Gait:
+    from ..gaits import GAIT_NAMES, Gait, GaitFileError, load_gait, load_gait_file
+    from ..gaits.schedule import MIN_PERIOD_S
+
     name = args.gait_opt or args.gait
     if args.gait and args.gait_opt and args.gait != args.gait_opt:
         raise CliError(f"two gaits given: {args.gait} and --gait {args.gait_opt}")
@@ -120,6 +129,8 @@ def _write_plot(plot, path) -> str | None:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    from ..gaits import GAIT_NAMES, load_gait
+
     rows = []
     for name in GAIT_NAMES:
         t = load_gait(name)
@@ -164,6 +175,8 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
+    from ..gaits.singularity import analyze
+
     g = _load(args, args.scale)
     path = _plot_path(args)
     a = analyze(g)
@@ -195,6 +208,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_find_scale(args: argparse.Namespace) -> int:
+    from ..gaits.singularity import find_scale
+
     g = _load(args, 1)
     if not 0 <= args.margin < 90:
         raise CliError(f"--margin must be in [0, 90) deg, got {args.margin:g}")

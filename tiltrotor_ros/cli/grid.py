@@ -6,19 +6,7 @@ import argparse
 import itertools
 import sys
 
-from ..core.metrics import SUP_START_S
-from ..experiments.grid import (
-    ALL_REFERENCES,
-    DECOUPLERS,
-    GAITS,
-    PAPER_GAITS,
-    PERIODS,
-    REFERENCES,
-    missing_scores,
-    run_grid,
-    select_cells,
-    write_tables,
-)
+from .commands import help_of
 from .common import (
     CliError,
     compile_notice,
@@ -31,12 +19,16 @@ from .common import (
     print_json,
     warn,
 )
-from .progress import Progress, wanted
+
+HELP = help_of("grid")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    from ..core.metrics import SUP_START_S
+    from ..experiments.grid import ALL_REFERENCES, DECOUPLERS, GAITS
+
     ap = sub.add_parser(
-        "grid", help="the paper's 48-run grid (+ trot and set-point rows), tables and figures",
+        "grid", help=HELP,
         description="Fly the paper's grid (4 gaits x T = 1, 2, 3 s x line, circle x both "
         "decouplers = 48 runs) and the extra rows (trot; the set point, hover, at T = 1 s): 70 "
         "runs. Writes results.{md,csv,json} and, for the whole paper's grid, the figures.",
@@ -69,6 +61,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..experiments.grid import (
+        PAPER_GAITS,
+        PERIODS,
+        REFERENCES,
+        missing_scores,
+        select_cells,
+        write_tables,
+    )
+    from .progress import Progress, wanted
+
+    run_grid = sys.modules[__name__].run_grid  # (looked up here: a test may stand one in)
+
     if args.engine == "ros" and args.jobs not in (None, 1):
         raise CliError("--jobs: the ros engine flies one run at a time")
     cells = select_cells(args.gaits, args.periods, args.references, args.decouplers,
@@ -116,6 +120,16 @@ def run(args: argparse.Namespace) -> int:
         for p in written:
             print(f"wrote {p}")
     return 0
+
+
+def __getattr__(name: str):
+    """``run_grid``, imported when first asked for (the grid's modules are not imported by the
+    command line's parsers)."""
+    if name == "run_grid":
+        from ..experiments.grid import run_grid
+
+        return run_grid
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _base():

@@ -1,14 +1,20 @@
-"""Entry point of the ``tiltrotor`` console script."""
+"""Entry point of the ``tiltrotor`` console script.
+
+It starts at once: only the module and parser of the command given are imported and built
+(``tiltrotor --help`` lists the commands from ``commands.COMMANDS`` alone), and every command
+imports what it uses when it runs, so ``--help``, ``gait list`` and a mistyped argument never load numba, rclpy or
+matplotlib (``tests/cli/test_startup.py``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import os
 import sys
+from importlib import import_module
 
 from .. import __version__
-from . import bag, evaluate, fly, gait, grid, replay, sim, sweep
-from .common import EXIT_USAGE, CliError, one_line
+from .commands import COMMANDS, EXIT_USAGE, CliError, one_line
 
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: what a tool killed by a closed pipe reports
@@ -20,7 +26,15 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_of(argv: list[str]) -> str | None:
+    """The command named on a command line: its first word that is not an option (the top level
+    has only ``--help`` and ``--version``, which take no value)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(command: str | None = "*") -> argparse.ArgumentParser:
+    """The parser of ``tiltrotor``; the subcommand parser of ``command`` in full (``"*"``: every
+    command's, as the tests walk them), the others as their one-line help only."""
     ap = _Parser(
         prog="tiltrotor",
         description="Cat-inspired gaits for a tilt-rotor (Shen & Tsuchiya 2022): fly them "
@@ -30,14 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--version", action="version", version=f"tiltrotor {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sim.add_parser(sub)
-    gait.add_parser(sub)
-    fly.add_parser(sub)
-    evaluate.add_parser(sub)
-    replay.add_parser(sub)
-    grid.add_parser(sub)
-    bag.add_parser(sub)
-    sweep.add_parser(sub)
+    for name, (module, text) in COMMANDS.items():
+        if command in ("*", name):
+            import_module(f"{__package__}.{module}").add_parser(sub)
+        else:  # listed by --help; never parsed (the command named is another)
+            sub.add_parser(name, help=text, add_help=False)
     ap.set_defaults(func=lambda args: _usage(ap))
     _name_parsers(ap)
     return ap
@@ -71,7 +82,8 @@ def _quiet_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        args, extra = build_parser().parse_known_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args, extra = build_parser(command_of(argv)).parse_known_args(argv)
         if extra:
             args._parser.error(f"unrecognized arguments: {' '.join(extra)}")
         try:
@@ -88,6 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
+    except ModuleNotFoundError as exc:
+        from ..pip_only import PIP_ONLY, install_line
+
+        if exc.name not in PIP_ONLY:
+            raise
+        print(f"tiltrotor: error: Python package {exc.name} missing (rosdep has no key for it); "
+              f"install it with: {install_line()}", file=sys.stderr)  # fmt: skip
+        return EXIT_USAGE
     except OSError as exc:  # a file we were asked to read or write (the checks missed a case)
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"tiltrotor: error: {one_line(f'{where}{exc.strerror or exc}')}", file=sys.stderr)

@@ -5,14 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..bag.reader import BagError
+from .commands import help_of
 from .common import CliError, integer, positive_float, print_json
+
+HELP = help_of("replay")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    ap = sub.add_parser(
-        "replay", help="republish a bag with /clock, or --check the controller against it"
-    )
+    ap = sub.add_parser("replay", help=HELP)
     ap.add_argument("bag", help="bag directory or .mcap file")
     ap.add_argument(
         "--rate", type=positive_float, default=1.0, help="playback speed (x real time, default 1)"
@@ -26,6 +26,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..bag.reader import BagError
+
     if args.check:
         from ..bag.replay import replay_controller
 

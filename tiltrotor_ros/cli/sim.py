@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..engine import simulate
-from ..engine.run import BACKENDS
+from .commands import help_of
 from .common import (
     EXIT_FAILED,
     CliError,
@@ -19,13 +18,16 @@ from .common import (
     run_config_from_args,
     sup_note,
 )
-from .progress import Activity, wanted
+
+HELP = help_of("sim")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    from ..engine.run import BACKENDS
+
     ap = sub.add_parser(
         "sim",
-        help="fly one run in-process (no ROS)",
+        help=HELP,
         description="Fly one run in-process and print the paper's metric.",
     )
     add_run_flags(ap)
@@ -50,7 +52,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..engine import simulate
+    from ..engine.run import check_lockstep
+    from .progress import Activity, wanted
+
     cfg = run_config_from_args(args)  # validates the gait too
+    try:
+        check_lockstep(cfg)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
     bag = bag_dir(args.bag, "--bag", args.overwrite) if args.bag is not None else None
     if args.markers and bag is None:
         raise CliError("--markers: the markers are recorded in a bag; give --bag too")

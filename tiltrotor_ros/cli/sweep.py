@@ -12,16 +12,16 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..studies.axes import StudyError
+from .commands import help_of
 from .common import CliError, one_line, positive_float, positive_int, print_json
-from .progress import Activity, Progress, clock, wanted
 
 NOTE_EVERY_S = 15.0  # progress lines when stderr is not a terminal
+HELP = help_of("sweep")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     ap = sub.add_parser(
-        "sweep", help="a study: sampled axes x the paper's cells, on local processes or Dask",
+        "sweep", help=HELP,
         description="Run a study file (studies/*.toml): its axes sampled (grid, random, Latin "
         "hypercube, one at a time), each sample flying its cells. Results: one row per run in "
         "DIR/results.{parquet,csv}; re-running the same command resumes (finished runs are "
@@ -48,25 +48,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ap.set_defaults(func=run)
 
 
-class _Bar(Progress):
+def _bar(*a: Any, **kw: Any) -> Any:
     """The progress bar with runs per second beside the runs."""
+    from .progress import Progress
 
-    def __init__(self, *a: Any, **kw: Any) -> None:
-        self.t0 = time.monotonic()
-        super().__init__(*a, **kw)
+    class _Bar(Progress):
+        def __init__(self, *a: Any, **kw: Any) -> None:
+            self.t0 = time.monotonic()
+            super().__init__(*a, **kw)
 
-    def postfix(self) -> str:
-        if self.count is None or self.count_total is None:
-            return super().postfix()
-        el = time.monotonic() - self.t0
-        rate = f"{self.count / el:.3g} runs/s" if el > 0 and self.count else "? runs/s"
-        return f"{self.count}/{self.count_total} runs, {rate}, {self.sim:.0f}/{self.total:.0f} s simulated"
+        def postfix(self) -> str:
+            if self.count is None or self.count_total is None:
+                return super().postfix()
+            el = time.monotonic() - self.t0
+            rate = f"{self.count / el:.3g} runs/s" if el > 0 and self.count else "? runs/s"
+            return f"{self.count}/{self.count_total} runs, {rate}, {self.sim:.0f}/{self.total:.0f} s simulated"
+
+    return _Bar(*a, **kw)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..studies.axes import StudyError
     from ..studies.report import write_report
     from ..studies.runner import prepare, sweep
     from ..studies.spec import load_study
+    from .progress import Activity, clock, wanted
 
     if args.scheduler is not None and args.workers is not None:
         raise CliError("--workers is for local processes; a Dask cluster brings its own workers")
@@ -104,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"[sweep] {study.name}: {len(plan.runs)} runs ({len(plan.runs) - len(pending)} done "
               f"before), {len(pending)} to run on {where} -> {out}", file=sys.stderr)  # fmt: skip
     try:
-        with _Bar("sweep", sum(r.sim_s for r in pending), enabled=bar_on,
+        with _bar("sweep", sum(r.sim_s for r in pending), enabled=bar_on,
                   count_total=len(pending)) as bar:  # fmt: skip
 
             def progress(done: int, total: int, sim: float, sim_total: float) -> None:

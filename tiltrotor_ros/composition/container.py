@@ -22,6 +22,7 @@ from sim_node.node import SimNode
 
 from ..nodes.common import EXIT_BAD_INPUT, EXIT_OK, NodeFailure, run_nodes, stop_once_on_sigterm
 from ..nodes.controller import Controller
+from ..nodes.free import FreeRunner
 from ..nodes.gait_scheduler import GaitScheduler
 from ..nodes.recorder import Recorder
 from ..nodes.reference_generator import ReferenceGenerator
@@ -67,6 +68,8 @@ def spin(nodes: list[Node]) -> int:
     by_name = {n.get_name(): n for n in nodes}
     executor = nodes[0].executor
     plant, recorder = by_name.get("sim_node"), by_name.get("recorder")
+    if any(getattr(n, "timing", "lockstep") == "free" for n in nodes):
+        return _spin_free(nodes, plant, recorder)
     code = EXIT_OK
     if plant is not None:
         code = plant.fly()
@@ -81,6 +84,26 @@ def spin(nodes: list[Node]) -> int:
             break
         executor.spin_once(timeout_sec=0.1)
     return code
+
+
+def _spin_free(nodes: list[Node], plant: Node | None, recorder: Node | None) -> int:
+    """Free-running: every hosted node's loops on the one executor (``nodes.free.FreeRunner``),
+    the plant's flight first, then the others until the recorder has finished."""
+    executor = nodes[0].executor
+    loops = [n for n in nodes if hasattr(n, "loops") or hasattr(n, "free")]
+    hosted = [getattr(n, "free", n) if n is plant else n for n in loops]
+    runner = FreeRunner(executor, hosted)
+    if plant is not None:
+        plant.wait_for_peers()
+        plant.free.announce()
+        runner.run(until=lambda: plant.free.done)
+        plant.close()
+        executor.remove_node(plant)
+        plant.destroy_node()  # the plant is gone: the others notice, as across processes
+        nodes.remove(plant)
+        runner.nodes = [n for n in hosted if n is not plant.free]
+    runner.run(until=lambda: recorder.done() if recorder is not None else plant is not None)
+    return EXIT_OK
 
 
 def main(args: list[str] | None = None) -> int:

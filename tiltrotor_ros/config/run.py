@@ -12,17 +12,26 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from msgs_schema.contract import CONTRACT_VERSION
+
 from ..core import fields
 from ..core.controller import ControllerConfig
 from ..core.fields import declared
 from ..core.integrators import INTEGRATORS
 from ..core.metrics import SUP_START_S, DivergenceLimits
-from ..core.params import INITIAL_ROTOR_SPEED, ActuatorParams, ModelError, VehicleParams
+from ..core.params import (
+    INITIAL_ROTOR_SPEED,
+    ActuatorParams,
+    ModelError,
+    TransportParams,
+    VehicleParams,
+)
 from ..core.references import REFERENCES, Reference, make_reference
 from ..core.timebase import DEFAULT_DT_NS, steps_for
 from ..gaits import GAIT_NAMES, Gait, GaitTable, load_gait, load_gait_file
 from ..gaits.schedule import MAX_PERIOD_S, MIN_PERIOD_S
 from ..gaits.table import parse_gait_text
+from .timing import TIMINGS, FreeTiming
 
 MAX_STEPS = 5_000_000  # histories of ~500 bytes per step stay under ~2.5 GB
 
@@ -55,6 +64,9 @@ class RunConfig:
     model_error: ModelError = declared(
         default_factory=ModelError, doc="what the controller's model gets wrong"
     )
+    transport: TransportParams = declared(
+        default_factory=TransportParams, doc="the controller-plant link (engine studies)"
+    )
     integrator: str = declared("bs3", "fixed-step integrator: bs3 (the paper's ode3) or rk4",
                                choices=INTEGRATORS, source="paper")  # fmt: skip
     dt_ns: int = declared(DEFAULT_DT_NS, "simulation and control step", unit="ns", name="step_ns",
@@ -66,6 +78,11 @@ class RunConfig:
     limits: DivergenceLimits = declared(
         default_factory=DivergenceLimits, doc="when a run has diverged"
     )
+    timing: str = declared("lockstep", "how the graph is clocked: lockstep (each message waited for "
+                           "by stamp, simulated time; the graph's bag equals the engine's) or free "
+                           "(each node on its own loop on the host clock, newest inputs, fail-safes: "
+                           "the deployment mode)", choices=TIMINGS, source="project")  # fmt: skip
+    free: FreeTiming = declared(default_factory=FreeTiming, doc="free-running timing")
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -120,6 +137,7 @@ def config_record(cfg: RunConfig, **extra: object) -> dict[str, Any]:
     table = cfg.gait_table()
     d["gait_table_toml"] = cfg.gait_toml or (Path(table.path).read_text() if table.path else "")
     d["tiltrotor_ros_version"] = __version__
+    d["contract_version"] = CONTRACT_VERSION
     d["python"] = sys.version.split()[0]
     d.update(extra)
     return d

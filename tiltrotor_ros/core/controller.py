@@ -13,10 +13,11 @@ U = Omega-dot is the controller's internal input; Omega_cmd is the physical comm
 ramps to it over the step, see ``plant``). The controller is stateless: its output depends only
 on its arguments, so a replay of the same inputs reproduces the same commands bit for bit.
 
-Singularity guard: when |det Dbar| normalized by the product of its row norms (1 for orthogonal
-rows, as at alpha = 0; 0 when singular) drops below ``singular_threshold``, the controller does
-not invert Dbar. It solves the row-normalized system by damped least squares
-U = A^T (A A^T + lambda^2 I)^-1 b with lambda = ``damping`` and raises the SINGULAR flag. Any
+Singularity guard: when |det Dbar| relative to its value at zero tilt and level attitude for the
+same rotor speeds (``decoupling.det_relative``: 1 at alpha = 0, level; 0 when singular) drops
+below ``singular_threshold``, the controller does not invert Dbar. It solves the row-normalized
+system by damped least squares U = A^T (A A^T + lambda^2 I)^-1 b with lambda = ``damping`` and
+raises the SINGULAR flag. Any
 non-finite intermediate makes it hold the current rotor speeds (U = 0) and raise NONFINITE, so
 no NaN or inf ever leaves the controller.
 
@@ -38,11 +39,11 @@ import numpy as np
 
 from . import fields
 from .decouplers import DECOUPLERS, MODIFIED, attitude_from_acceleration, lateral_force, outer_loop
-from .decoupling import decoupling_into
+from .decoupling import decoupling_into, det_relative
 from .fields import declared
 from .gains import PAPER_GAINS, READINGS, GainTable, Reading, error_coefficients
 from .jit import kernel
-from .linalg4 import damped_solve_into, hadamard_normalized, solve_into
+from .linalg4 import damped_solve_into, solve_into
 from .model import rate_sin_cos, signed_square, sin_cos, wrench
 from .params import SPIN, VehicleParams
 from .plant import OBS_POS0, OBS_QUAT0, OBS_RATES0, OBS_VEL0, Observation
@@ -71,7 +72,7 @@ FF_RATE = 1  # kernel code of "rate", the index in ATTITUDE_FF
 OUT_CMD0 = 0  # 4 commanded signed rotor speeds [rad/s]
 OUT_ACCEL0 = 4  # 4 applied U = (cmd - Omega) / dt [rad/s^2]
 OUT_DET = 8  # det Dbar
-OUT_DET_NORMALIZED = 9  # det Dbar / prod(row norms)
+OUT_DET_NORMALIZED = 9  # det Dbar / det Dbar(alpha = 0, level, same rotor speeds)
 OUT_STATUS = 10  # status bits, as a float
 OUT_ATT0 = 11  # (phi_r, theta_r, psi_r) [rad]
 OUT_Z_REF = 14  # [m]
@@ -120,7 +121,8 @@ class ControllerConfig:
     max_tilt_ref_rad: float = declared(
         0.5, "clip of |phi_r|, |theta_r|", unit="rad", source="project", gt=0.0
     )
-    singular_threshold: float = declared(1e-3, "normalized |det Dbar| below which the guard engages",
+    singular_threshold: float = declared(0.05, "|det Dbar| relative to zero tilt and level attitude "
+                                         "(det_normalized) below which the guard engages",
                                          source="project", ge=0.0)  # fmt: skip
     damping: float = declared(
         0.05, "damped-least-squares lambda of the guard", source="project", ge=0.0
@@ -261,7 +263,7 @@ def rotor_command(obs, omega, kin, alpha_dot, refs, p, k, out):
     decoupling_into(kin.s, kin.c, e3R, omega, p, D)
     U = np.empty(4)
     ok, det = solve_into(D, b, U)
-    det_n = hadamard_normalized(D, det)
+    det_n = det_relative(det, omega, p)
     if not ok or not (abs(det_n) >= k.singular_threshold):
         status |= SINGULAR
         Dn = np.empty((4, 4))

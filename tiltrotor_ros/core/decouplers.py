@@ -21,7 +21,7 @@ import numpy as np
 from .jit import kernel
 from .linalg4 import hadamard_normalized, solve_into
 from .model import rate_sin_cos, sin_cos, thrust_matrix, torque_matrix
-from .params import VehicleParams
+from .params import SPIN, VehicleParams
 
 DECOUPLERS: tuple[str, ...] = ("conventional", "modified")
 CONVENTIONAL, MODIFIED = 0, 1  # kernel codes, the index in DECOUPLERS
@@ -96,6 +96,26 @@ def lateral_force(s, c, alpha_dot, want_rate, p):
     for j in range(4):
         fyd += Fd[1][j] * wh[j] + F[1][j] * whd[j]
     return True, fx, fy, fxd, fyd
+
+
+@kernel
+def hover_speeds_into(alpha, p, omega_min, omega_max, out):
+    """The signed rotor speeds of a level hover at tilts ``alpha`` into ``out`` (a free-running
+    controller's HOLD fail-safe, open loop): Omega_i = spin_i sqrt(|w_h,i|) from the hover
+    allocation M(alpha) w_h = (0, 0, 0, g) (zero torque, thrust balancing gravity at level
+    attitude), each rotor on its spin side within [omega_min, omega_max]; with the allocation
+    singular, the untilted hover speed on every rotor. Returns whether the allocation was used."""
+    s, c = sin_cos(alpha[0], alpha[1], alpha[2], alpha[3])
+    M = np.empty((4, 4))
+    hover_matrix_into(s, c, p, M)
+    wh = np.empty(4)
+    ok = hover_solve(M, p.gravity, HOVER_MIN_NORMALIZED_DET, wh)
+    level = p.mass_kg * p.gravity / (4.0 * p.kf)
+    for i in range(4):
+        w = wh[i] if ok else SPIN[i] * level
+        mag = math.sqrt(abs(w)) if (w > 0.0) == (SPIN[i] > 0.0) and math.isfinite(w) else omega_min
+        out[i] = SPIN[i] * min(max(mag, omega_min), omega_max)
+    return ok
 
 
 @kernel

@@ -49,6 +49,28 @@ def decoupling_into(s, c, e3R, omega, p, D):
             D[i, j] = D[i, j] * (2.0 * abs(omega[j]))
 
 
+@kernel
+def zero_tilt_det(p):
+    """det A(0, I): the rotor-speed-free factor of det Dbar at zero tilt and level attitude."""
+    A = np.empty((4, 4))
+    output_matrix_into((0.0, 0.0, 0.0, 0.0), (1.0, 1.0, 1.0, 1.0), (0.0, 0.0, 1.0), p, A)
+    return solve_into(A, np.zeros(4), np.empty(4))[1]
+
+
+@kernel
+def det_relative(det, omega, p):
+    """det Dbar relative to det Dbar at zero tilt and level attitude for the same rotor speeds,
+    i.e. det A(alpha, R) / det A(0, I): 1 at alpha = 0, level; 0 when singular, whichever row
+    vanishes (a row normalization would miss a row that shrinks to zero while staying orthogonal
+    to the others: the yaw row at tilts (A, -A, A, -A), tan A = K_m / (L K_f)); cos(phi) cos(theta)
+    at alpha = 0 and another attitude; it may exceed 1. At level attitude it is the gait
+    analysis' measure (``gaits.singularity``), so both call the same instants singular."""
+    scale = zero_tilt_det(p)
+    for j in range(4):
+        scale *= 2.0 * abs(omega[j])
+    return det / scale if scale != 0.0 else 0.0
+
+
 # -- typed adapters ------------------------------------------------------------------------
 
 

@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
+import numpy as np
+
 from . import fields
 from .fields import declared
 
@@ -94,6 +96,46 @@ class ActuatorParams:
 
 
 Actuators = fields.kernel_tuple(ActuatorParams, "Actuators", __name__)
+
+
+FEEDBACKS: tuple[str, ...] = ("command", "measured")
+MEASURED = 1  # kernel code of "measured", the index in FEEDBACKS
+
+
+@dataclass(frozen=True)
+class TransportParams:
+    """The link from the controller to the plant, for studies of a flight stack's timing in the
+    engine **[project]**: each rotor command reaches the plant ``command_delay_steps`` steps late
+    and is lost with probability ``command_loss`` (seeded); the plant applies the newest command
+    that has arrived (before the first, the initial rotor speeds). ``rotor_feedback`` chooses the
+    controller's rotor speeds: its own last command (the dynamic extension's state, as in
+    lockstep) or what the plant applied (as the free-running controller reads ``rotor_state``).
+    Off by default: the grid's numbers are unchanged. (A free-running graph has a real link,
+    measured instead: ``tiltrotor eval`` of its bag.)"""
+
+    command_delay_steps: int = declared(0, "rotor commands reach the plant this many steps late",
+                                        ge=0, le=100_000)  # fmt: skip
+    command_loss: float = declared(0.0, "each rotor command is lost with this probability", ge=0.0,
+                                   lt=1.0)  # fmt: skip
+    command_loss_seed: int = declared(0, "seed of the command loss", ge=0)
+    rotor_feedback: str = declared("command", "the controller's rotor speeds: its own last command "
+                                   "or the plant's measured speeds", choices=FEEDBACKS)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+    @property
+    def active(self) -> bool:
+        """Whether the link differs from the ideal one (lockstep's)."""
+        return bool(
+            self.command_delay_steps or self.command_loss or self.rotor_feedback != "command"
+        )
+
+    def loss_mask(self, n: int) -> np.ndarray:
+        """Which of n commands are lost (bool [n]; seeded, the same for the same seed)."""
+        if not self.command_loss:
+            return np.zeros(max(n, 1), dtype=np.bool_)
+        return np.random.default_rng(self.command_loss_seed).random(max(n, 1)) < self.command_loss
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
+from . import jit
 from .jit import kernel
 
 # One axis: (value, first, second, third derivative).
@@ -95,9 +96,12 @@ class _Sampled:
     def params(self) -> np.ndarray:
         raise NotImplementedError
 
-    def sample_array(self, t: float) -> np.ndarray:
+    def sample_array(self, t: float, interpreted: bool = False) -> np.ndarray:
+        """[4, 4] rows x, y, z, yaw, columns value and three derivatives; ``interpreted``: the
+        kernel's interpreted twin (the same numbers without loading numba)."""
         out = np.empty((4, 4))
-        sample_into(self.kind, self.params(), float(t), out)  # type: ignore[attr-defined]
+        fn = jit.interpreted(sample_into) if interpreted else sample_into
+        fn(self.kind, self.params(), float(t), out)  # type: ignore[attr-defined]
         return out
 
     def sample(self, t: float) -> RefSample:

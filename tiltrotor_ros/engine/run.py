@@ -19,7 +19,7 @@ from ..core import jit
 from ..core.controller import STATUS_NAMES
 from ..core.integrators import integrator_code
 from ..core.metrics import Divergence, divergence, position_error, rms_error, sup_error
-from ..core.params import SPIN
+from ..core.params import FEEDBACKS, SPIN
 from ..core.plant import (
     APPLIED_SIZE,
     APPLIED_SPEED0,
@@ -185,9 +185,11 @@ def loop_args(cfg: RunConfig, n: int, hist: History) -> tuple:
     ref = cfg.make_reference()
     x = initial_state(rotor_speed=cfg.initial_rotor_speed)
     omega0 = np.array([s * cfg.initial_rotor_speed for s in SPIN])
+    tr = cfg.transport
     return (x, n, cfg.dt_ns, cfg.vehicle.kernel, cfg.actuators.kernel, cfg.controller_vehicle.kernel,
             cfg.controller.kernel, gait.period_s, gait.knots, gait.coef, gait.cubic, ref.kind,
-            ref.params(), integrator_code(cfg.integrator), omega0, hist.t, hist.obs,
+            ref.params(), integrator_code(cfg.integrator), omega0, tr.command_delay_steps,
+            tr.loss_mask(n), FEEDBACKS.index(tr.rotor_feedback), hist.t, hist.obs,
             hist.rotor_speeds, hist.tilt, hist.tilt_rate, hist.reference, hist.control,
             hist.applied)  # fmt: skip
 
@@ -209,9 +211,19 @@ def warm_up(cfg: RunConfig) -> float:
     return time.perf_counter() - start
 
 
+def check_lockstep(cfg: RunConfig) -> None:
+    """The engine flies simulated time: ValueError for ``timing: free`` (the graph's mode)."""
+    if cfg.timing != "lockstep":
+        raise ValueError("timing free is the node graph's mode (tiltrotor fly --timing free); the "
+                         "engine runs simulated time, lockstep: for a free-running link's effects "
+                         "here use --command-delay-steps, --command-loss and --rotor-feedback "
+                         "measured")  # fmt: skip
+
+
 def simulate(cfg: RunConfig, backend: str = "auto") -> RunResult:
     """Fly one run in-process; returns the histories and the summary. ``backend``: see
     ``backend_loop``."""
+    check_lockstep(cfg)
     loop = backend_loop(backend)
     compile_s = warm_up(cfg) if loop is fly else 0.0
     hist = History.empty(cfg.steps)

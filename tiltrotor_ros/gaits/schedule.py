@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core import jit
 from ..core.jit import kernel
 from .table import GaitTable
 
@@ -100,13 +101,18 @@ class Gait:
     def phase(self, t: float) -> float:
         return (t / self.period_s) % 1.0
 
-    def sample_into(self, t: float, alpha: np.ndarray, rate: np.ndarray) -> None:
-        sample_into(float(t), self.period_s, self.knots, self.coef, self.cubic, alpha, rate)
+    def sample_into(
+        self, t: float, alpha: np.ndarray, rate: np.ndarray, interpreted: bool = False
+    ) -> None:
+        """The kernel at ``t``; ``interpreted``: its interpreted twin (the same numbers without
+        loading numba, for a node that runs no other kernel)."""
+        fn = jit.interpreted(sample_into) if interpreted else sample_into
+        fn(float(t), self.period_s, self.knots, self.coef, self.cubic, alpha, rate)
 
-    def sample(self, t: float) -> tuple[Vec4, Vec4]:
+    def sample(self, t: float, interpreted: bool = False) -> tuple[Vec4, Vec4]:
         """(alpha_1..4 [rad], alpha-dot_1..4 [rad/s]) at time t."""
         alpha, rate = np.empty(4), np.empty(4)
-        self.sample_into(t, alpha, rate)
+        self.sample_into(t, alpha, rate, interpreted)
         return tuple(alpha.tolist()), tuple(rate.tolist())  # type: ignore[return-value]
 
     def sample_period(self, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

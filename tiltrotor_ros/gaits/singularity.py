@@ -132,13 +132,29 @@ class GaitAnalysis:
         }
 
 
+def relative_det(k: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """det A(alpha, 0, 0) / det A(0, 0, 0) for coefficients ``k`` [N, 3]: the controller's
+    ``det_normalized`` at level attitude (``core.decoupling.det_relative``, contract v2)."""
+    return k[:, 2] / det_coefficients(np.zeros((1, 4)), p)[0][2]
+
+
+def zero_attitude_series(
+    gait: Gait, p: VehicleParams | None = None, dt: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray]:
+    """(t [s], det A(alpha(t), 0, 0) / det A(0, 0, 0)) over one period every ``dt``: where its
+    magnitude is below the controller's ``singular_threshold`` the guard engages at level
+    attitude."""
+    p = p or VehicleParams()
+    t, alpha, _ = gait.sample_period(dt)
+    return t, relative_det(det_coefficients(alpha, p), p)
+
+
 def analyze(gait: Gait, p: VehicleParams | None = None, dt: float = 1e-3) -> GaitAnalysis:
     """Singularity analysis of one gait at its scale over one period sampled every ``dt``."""
     p = p or VehicleParams()
     t, alpha, _ = gait.sample_period(dt)
     k = det_coefficients(alpha, p)
-    k0 = det_coefficients(np.zeros((1, 4)), p)[0]
-    rel = k[:, 2] / k0[2]
+    rel = relative_det(k, p)
     singular0 = bool(np.min(rel) <= 0.0)
     if singular0:
         i = int(np.argmin(rel))

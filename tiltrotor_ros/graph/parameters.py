@@ -17,6 +17,7 @@ from typing import Any
 from ..config import RunConfig
 from ..core import fields
 from ..core.fields import Leaf, declared
+from .handshake import parse_peers
 
 EXECUTORS = ("direct", "single")  # TILTROTOR_EXECUTOR; see nodes/executor.py
 PIPELINED_LOOKAHEAD_STEPS = 50  # what ``tiltrotor fly`` uses (50 ms of simulated time ahead)
@@ -26,17 +27,35 @@ MAX_LOOKAHEAD_STEPS = 10_000  # messages queued ahead at most (10 s at 1 kHz)
 
 
 @dataclass(frozen=True)
+class StartupOptions:
+    """The start-up handshake (``graph.handshake``), the same for every node that publishes."""
+
+    peers: str = declared("gait_scheduler,reference_generator,controller",
+                          "comma-separated nodes of the flight (the plant is always one): the plant "
+                          "waits for their endpoints before step 0, and no node publishes a flight's "
+                          "first message before its writers have matched the readers these nodes "
+                          "have for them (add 'recorder' when one records)")  # fmt: skip
+    startup_timeout_s: float = declared(
+        60.0, "wall time to wait for the peers to appear and their readers to match", unit="s",
+        gt=0.0,
+    )  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+        parse_peers(self.peers)
+
+    @property
+    def peer_set(self) -> frozenset[str]:
+        return parse_peers(self.peers)
+
+
+@dataclass(frozen=True)
 class PlantOptions:
     """The plant node's own parameters."""
 
-    peers: str = declared("gait_scheduler,reference_generator,controller",
-                          "comma-separated nodes whose endpoints must be matched before step 0 "
-                          "(add 'recorder' to wait for it)")  # fmt: skip
+    startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
     watchdog_timeout_s: float = declared(10.0, "wall time to wait for a step's rotor_cmd / tilt_setpoint",
                                          unit="s", gt=0.0)  # fmt: skip
-    startup_timeout_s: float = declared(
-        60.0, "wall time to wait for the peers to appear", unit="s", gt=0.0
-    )
     markers_hz: float = declared(0.0, "publish the vehicle's 3D markers (vehicle_markers) this often, "
                                  "in simulated time, with the reference (0: not at all)", unit="Hz",
                                  ge=0.0, le=1000.0)  # fmt: skip
@@ -73,6 +92,17 @@ class TimeOnlyOptions:
         0, "number of steps of the flight: no lookahead past the last (0: unbounded)", ge=0
     )
     spin: SpinOptions = declared(default_factory=SpinOptions, doc="spinning")
+    startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+
+
+@dataclass(frozen=True)
+class ControllerOptions:
+    """The controller node's own parameters."""
+
+    startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -106,12 +136,17 @@ _CONTROLLER = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "controller
 NODES: dict[str, tuple[tuple[str, ...], type | None]] = {
     # (The plant's reference only draws the reference in its 3D markers.)
     "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", "reference", *_VEHICLE,
-                  *_ACTUATORS), PlantOptions),
-    "gait_scheduler": (("step_ns", "gait", "gait_file", "period_s", "scale"), TimeOnlyOptions),
-    "reference_generator": (("step_ns", "reference"), TimeOnlyOptions),
+                  *_ACTUATORS, "timing", "start_lead_s", "command_timeout_s", "odom_loss",
+                  "odom_loss_seed"), PlantOptions),
+    "gait_scheduler": (("step_ns", "gait", "gait_file", "period_s", "scale", "timing", "gait_rate_hz",
+                        "set_point_lead_s"), TimeOnlyOptions),
+    "reference_generator": (("step_ns", "reference", "timing", "reference_rate_hz",
+                             "set_point_lead_s"), TimeOnlyOptions),
     # The controller's vehicle is its model of the plant: RunConfig.controller_vehicle.
-    "controller": ((*_CONTROLLER, "step_ns", "initial_rotor_speed", *_VEHICLE), None),
-    "recorder": ((), RecorderOptions),
+    "controller": ((*_CONTROLLER, "step_ns", "initial_rotor_speed", *_VEHICLE, "timing",
+                    "state_timeout_s", "state_lost_s", "reference_timeout_s", "tilt_timeout_s"),
+                   ControllerOptions),
+    "recorder": (("timing",), RecorderOptions),
 }  # fmt: skip
 
 
@@ -178,21 +213,25 @@ def from_run_config(
     spin = SpinOptions(
         PIPELINED_BATCH_S if lookahead else 0.0, PIPELINED_NICENESS if lookahead else 0
     )
+    # Every node that publishes knows the flight's nodes (the start-up handshake).
+    startup = StartupOptions(**({"peers": ",".join(peers)} if peers is not None else {}))
     # The plant owns the flight's length; the time-only nodes need it only to stop looking ahead
     # at the last step, so without lookahead they are unbounded and learn the end from the graph.
     time_only = TimeOnlyOptions(
-        PIPELINED_LOOKAHEAD_STEPS if lookahead else 0, cfg.steps if lookahead else 0, spin
+        PIPELINED_LOOKAHEAD_STEPS if lookahead else 0, cfg.steps if lookahead else 0, spin, startup
     )
+    if cfg.timing == "free":  # their own loops, on the critical path: no lookahead, no batching
+        time_only = TimeOnlyOptions(0, cfg.steps, SpinOptions(), startup)
     options = {
-        "sim_node": PlantOptions(**({"peers": ",".join(peers)} if peers is not None else {})),
+        "sim_node": PlantOptions(startup=startup),
         "gait_scheduler": time_only,
         "reference_generator": time_only,
-        "controller": None,
+        "controller": ControllerOptions(startup=startup),
         "recorder": RecorderOptions(bag=bag, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness)),
     }
     out = {}
     for node, (names, _) in NODES.items():
-        own = fields.flat_values(options[node]) if options[node] is not None else {}
+        own = fields.flat_values(options[node])
         source = model if node == "controller" else run
         out[node] = values(node, {**own, **{n: source[n] for n in names}})
     return out

@@ -11,6 +11,7 @@ keeps the high-water mark from before ``exec``, i.e. the size of the process tha
 
 from __future__ import annotations
 
+import os
 import re
 import resource
 
@@ -36,6 +37,18 @@ def usage() -> dict[str, float]:
         "cpu_s": round(ru.ru_utime + ru.ru_stime, 3),
         "peak_rss_mb": round(peak_rss_kb() / 1024, 1),
     }
+
+
+def seconds_since_start() -> float | None:
+    """Wall seconds since this process started (Linux ``/proc``), None if unknown."""
+    try:
+        with open("/proc/self/stat") as f:
+            start_ticks = int(f.read().rsplit(")", 1)[1].split()[19])  # field 22: starttime
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def report_line() -> str:

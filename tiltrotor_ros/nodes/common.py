@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import signal
 import sys
@@ -17,11 +18,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msgs_schema import contract as C
-from msgs_schema.contract import TOPIC_BY_NAME, Qos
+from msgs_schema.contract import Qos
 
 from ..graph import resources, status
+from ..graph.handshake import HandshakeTimeout, MatchGate, Writer, expected_readers
 from ..graph.lookahead import Lookahead
-from ..graph.parameters import NODE_PARAMS
+from ..graph.parameters import NODE_PARAMS, StartupOptions
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -190,6 +192,12 @@ def run_nodes(
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
+        # One line a user, a test or a supervisor can wait for: parameters accepted, kernels
+        # loaded, endpoints made (its startup time, for the footprint report).
+        started = resources.seconds_since_start()
+        for node in nodes:
+            node.get_logger().info("ready" + (f" ({started:.2f} s after start)" if started else ""))
+        status.report("ready", startup_s=started)
         name = profile_name or nodes[0].get_name()
         code = _profiled(lambda: spin(nodes) if spin else (executor.spin() or EXIT_OK), name)
     except NodeFailure as exc:
@@ -315,22 +323,34 @@ def msg_type(name: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
 
 
-def contract_publisher(node: Node, topic: str) -> Any:
-    """A publisher for a contract topic, with the contract's type and QoS (publish CDR bytes)."""
-    t = TOPIC_BY_NAME[topic]
+def contract_publisher(node: Node, topic: str, timing: str = "lockstep") -> Any:
+    """A publisher for a contract topic, with the contract's type and QoS in the ``timing`` mode
+    (publish CDR bytes)."""
+    t = C.topic(topic, timing)
     return node.create_publisher(msg_type(t.type), topic, qos_profile(t.qos))
 
 
-def contract_subscription(node: Node, topic: str, callback: Callable[[bytes], None]) -> Any:
-    """A raw (serialized) subscription to a contract topic. A failure in ``callback`` names the
+def contract_subscription(
+    node: Node,
+    topic: str,
+    callback: Callable[..., None],
+    timing: str = "lockstep",
+    depth: int | None = None,
+    with_info: bool = False,
+    event_callbacks: Any = None,
+) -> Any:
+    """A raw (serialized) subscription to a contract topic with its QoS in the ``timing`` mode
+    (``depth``: a deeper keep-last history, for a reader that takes in batches). With
+    ``with_info`` the callback gets ``(data, info)``, info the middleware's message info (its
+    ``source_timestamp`` and ``received_timestamp``, ns). A failure in ``callback`` names the
     node (``CallbackError``; a ``NodeFailure`` keeps its exit code and learns its node): a
     container hosts several, and whichever executor path ran the callback, the user is told."""
-    t = TOPIC_BY_NAME[topic]
+    t = C.topic(topic, timing)
     name = node.get_name()
 
-    def guarded(data: bytes) -> None:
+    def guarded(*args: Any) -> None:
         try:
-            callback(data)
+            callback(*args)
         except NodeFailure as exc:
             exc.node = name  # type: ignore[attr-defined]
             raise
@@ -339,7 +359,62 @@ def contract_subscription(node: Node, topic: str, callback: Callable[[bytes], No
         except Exception as exc:
             raise CallbackError(name, exc) from exc
 
-    return node.create_subscription(msg_type(t.type), topic, guarded, qos_profile(t.qos), raw=True)
+    q = (
+        t.qos
+        if depth is None or t.qos.history != "keep_last"
+        else dataclasses.replace(t.qos, depth=depth)
+    )
+    handler = guarded
+    if with_info:
+
+        def handler(data: bytes, info: Any) -> None:  # rclpy tells the two kinds by arity
+            guarded(data, info)
+
+    return node.create_subscription(msg_type(t.type), topic, handler, qos_profile(q), raw=True,
+                                    event_callbacks=event_callbacks)  # fmt: skip
+
+
+class PublicationGate:
+    """A node's start-up handshake (``graph.handshake``): ``wait()`` before a flight's first
+    publication blocks until each of ``publishers`` ({contract topic: publisher}) has matched, on
+    its own (writer) side, the readers the flight's nodes have for it; ``rearm()`` for the next
+    flight. A timeout is a NodeFailure naming the topics (exit status 3)."""
+
+    def __init__(self, node: Node, publishers: dict[str, Any], startup: StartupOptions,
+                 timing: str = "lockstep") -> None:  # fmt: skip
+        peers = startup.peer_set
+        writers = [
+            Writer(node.resolve_topic_name(topic), expected_readers(topic, peers, timing),
+                   pub.get_subscription_count)
+            for topic, pub in publishers.items()
+        ]  # fmt: skip
+        self.gate = MatchGate(writers, startup.startup_timeout_s, warn=node.get_logger().warning)
+        self.node = node
+
+    def wait(self, poll: Callable[[], None] | None = None) -> None:
+        """Block until matched; ``poll`` runs between looks (default: sleep 1 ms). A shutdown
+        (SIGINT, SIGTERM) ends the wait at once (ExternalShutdownException)."""
+        if self.gate.open:
+            return
+        context = self.node.context
+
+        def look() -> None:
+            if not context.ok():
+                raise ExternalShutdownException()
+            if poll is not None:
+                poll()
+            else:
+                time.sleep(0.001)
+
+        try:
+            self.gate.wait(look)
+        except HandshakeTimeout as exc:
+            raise NodeFailure(str(exc), EXIT_WATCHDOG) from None
+        if self.gate.waited_s > 0.1:
+            self.node.get_logger().info(f"readers matched after {self.gate.waited_s:.2f} s")
+
+    def rearm(self) -> None:
+        self.gate.rearm()
 
 
 def wait_acked(publishers: list[Any], seconds: float = 3.0) -> None:

@@ -9,25 +9,31 @@ compiled, the same machine code the in-process engine runs.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 
+from ..config import RunConfig
 from ..core import controller as ctl
 from ..core.params import SPIN
 from ..core.plant import OBS_SIZE
 from ..graph import messages as G
-from ..graph.parameters import run_config_from
+from ..graph.parameters import options_from, run_config_from
 from .common import (
     PlantWatch,
+    PublicationGate,
     contract_publisher,
     contract_subscription,
     declare_parameters,
     run_node,
     wait_acked,
 )
+from .free import FreeRunner
+from .free_controller import FreeController
 
 MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is at most 50 ahead)
 
@@ -35,7 +41,9 @@ MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is 
 class Controller(Node):
     def __init__(self) -> None:
         super().__init__("controller")
-        cfg = run_config_from("controller", declare_parameters(self, "controller"))
+        p = declare_parameters(self, "controller")
+        cfg = run_config_from("controller", p)
+        options = options_from("controller", p)
         self.cfg = cfg.controller
         self.params = (cfg.vehicle.kernel, cfg.controller.kernel)
         self.omega = np.array([s * cfg.initial_rotor_speed for s in SPIN])
@@ -49,19 +57,55 @@ class Controller(Node):
         )
         self.pending: dict[int, dict[str, bytes]] = {}
         self.initial_omega = self.omega.copy()
+        self.timing = cfg.timing
+        if self.timing == "free":
+            self._free_endpoints(cfg, options)
+            return
         self.watch = PlantWatch(self, on_gone=self.reset)
         self.pub_cmd = contract_publisher(self, C.ROTOR_CMD)
         self.pub_status = contract_publisher(self, C.CONTROLLER_STATUS)
+        self.gate = PublicationGate(
+            self, {C.ROTOR_CMD: self.pub_cmd, C.CONTROLLER_STATUS: self.pub_status}, options.startup
+        )
         for topic in (C.ODOM, C.TILT_SETPOINT, C.REFERENCE):
             contract_subscription(
                 self, topic, lambda data, topic=topic: self.on_message(topic, data)
             )
         self.get_logger().info(f"{self.cfg.decoupler} decoupler, gains read as {self.cfg.reading}")
 
+    def _free_endpoints(self, cfg: RunConfig, options: Any) -> None:
+        """Free-running timing (``free_controller``): newest inputs, fail-safes, rotor_state."""
+        self.pub_cmd = contract_publisher(self, C.ROTOR_CMD, "free")
+        self.pub_status = contract_publisher(self, C.CONTROLLER_STATUS, "free")
+        self.gate = PublicationGate(self, {C.ROTOR_CMD: self.pub_cmd,
+                                           C.CONTROLLER_STATUS: self.pub_status},
+                                    options.startup, "free")  # fmt: skip
+        self.free = FreeController(self, cfg, self.publish_free)
+        self.loops = self.free.loops
+        self.watch = PlantWatch(self, on_gone=self.reset)
+        for topic, cb in ((C.ODOM, self.free.on_odom), (C.TILT_SETPOINT, self.free.on_tilt),
+                          (C.REFERENCE, self.free.on_reference),
+                          (C.ROTOR_STATE, self.free.on_rotor_state)):  # fmt: skip
+            contract_subscription(self, topic, cb, "free")
+        self.get_logger().info(f"{self.cfg.decoupler} decoupler, gains read as {self.cfg.reading}; "
+                               "free-running")  # fmt: skip
+
+    def publish_free(self, stamp: int, out: np.ndarray, bits: int) -> None:
+        self.gate.wait()  # a flight's first command: only once the plant and recorder can hear it
+        out[ctl.OUT_STATUS] = float(int(out[ctl.OUT_STATUS]) | bits)
+        self.pub_cmd.publish(G.rotor_cmd(stamp, out))
+        self.pub_status.publish(G.controller_status(stamp, out))
+
+    def after_messages(self) -> None:
+        self.free.after_messages()
+
     def reset(self) -> None:
         """A new flight starts from the initial rotor speeds with nothing pending."""
         self.omega = self.initial_omega.copy()
         self.pending.clear()
+        self.gate.rearm()
+        if self.timing == "free":
+            self.free.reset()
 
     def on_message(self, topic: str, data: bytes) -> None:
         stamp = M.stamp_of(data)
@@ -90,6 +134,7 @@ class Controller(Node):
         ctl.control(
             self.obs, self.omega, np.array(alpha), np.array(rate), np.array(axes), vehicle, k, out
         )
+        self.gate.wait()  # a flight's first command: only once the plant and recorder can hear it
         self.pub_cmd.publish(G.rotor_cmd(stamp, out))
         self.pub_status.publish(G.controller_status(stamp, out))
         self.omega = out[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4].copy()
@@ -98,8 +143,17 @@ class Controller(Node):
         wait_acked([self.pub_cmd, self.pub_status])
 
 
+def spin(node: Controller) -> int:
+    """Lockstep: the executor's callbacks do everything; free: the watchdog loop as well."""
+    if node.timing == "free":
+        FreeRunner(node.executor, [node]).run(until=lambda: False)
+        return 0
+    node.executor.spin()
+    return 0
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node(Controller, args=args)
+    return run_node(Controller, spin=spin, args=args)
 
 
 if __name__ == "__main__":

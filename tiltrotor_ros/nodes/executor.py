@@ -10,8 +10,12 @@ subscriptions:
 - each ``spin_once`` waits on the nodes' subscriptions and the executor's and SIGINT guard
   conditions, then takes every message that is ready (in arrival order per topic) and calls the
   subscription's callback with it, as rclpy would (raw subscriptions get the serialized bytes);
-- services (parameters), timers and QoS events still go through rclpy's own path, served at
-  least every ``SERVICE_PERIOD_S`` wall seconds, so ``ros2 param`` and friends keep working;
+- services (parameters), timers and QoS events still go through rclpy's own path: the wait set
+  holds the nodes' timers, services and clients too, and when one of them is ready rclpy's
+  ``spin_once`` serves it; QoS events and other waitables are served at least every
+  ``SERVICE_PERIOD_S`` wall seconds. (rclpy's pass costs 0.2-1.3 ms with five nodes, so it runs
+  when there is something for it, not ten times a second: a free-running loop at 1 kHz would
+  miss a cycle each time.)
 - the subscription list is refreshed on ``add_node``, at each of those passes, and when a
   subscription turns out destroyed (one created later waits at most that period; its messages
   queue meanwhile).
@@ -79,7 +83,8 @@ def _callback_type(s: Any) -> Any:
 
 
 class DirectExecutor(SingleThreadedExecutor):
-    SERVICE_PERIOD_S = 0.1
+    SERVICE_PERIOD_S = 1.0
+    WAIT_MAX_S = 0.1  # the longest one wait blocks (a shutdown is seen at least this often)
     drains = True  # each spin_once takes what is queued, up to MAX_TAKES_PER_WAKE per subscription
 
     def __init__(self, *, context: Any = None, takes: int = MAX_TAKES_PER_WAKE) -> None:
@@ -93,6 +98,7 @@ class DirectExecutor(SingleThreadedExecutor):
         self._wait_set: Any = None
         self._subs: list[tuple[Any, Any, bool, Any, bool]] = []
         self._by_pointer: dict[int, tuple[Any, Any, bool, Any, bool]] = {}
+        self._others: tuple[list[Any], list[Any], list[Any]] = ([], [], [])
         self._next_service = 0.0
 
     def add_node(self, node: Any) -> bool:
@@ -101,8 +107,12 @@ class DirectExecutor(SingleThreadedExecutor):
         return added
 
     def _refresh(self) -> None:
-        subs = [s for n in self.get_nodes() for s in n.subscriptions]
-        key = tuple(id(s) for s in subs)
+        nodes = self.get_nodes()
+        subs = [s for n in nodes for s in n.subscriptions]
+        timers = [t.handle for n in nodes for t in n.timers]
+        services = [v.handle for n in nodes for v in n.services]
+        clients = [c.handle for n in nodes for c in n.clients]
+        key = tuple(id(x) for x in (*subs, *timers, *services, *clients))
         if key == self._key:
             return
         self._key = key
@@ -117,28 +127,40 @@ class DirectExecutor(SingleThreadedExecutor):
             for s in subs
         ]
         self._by_pointer = {e[0].pointer: e for e in self._subs}
-        self._wait_set = _rclpy.WaitSet(len(subs), 2, 0, 0, 0, 0, self._context.handle)
+        self._others = (timers, services, clients)
+        self._wait_set = _rclpy.WaitSet(len(subs), 2, len(timers), len(clients), len(services), 0,
+                                        self._context.handle)  # fmt: skip
 
     def _fill(self) -> Any:
         ws = self._wait_set
         ws.clear_entities()
         for handle, *_ in self._subs:
             ws.add_subscription(handle)
+        timers, services, clients = self._others
+        for h in timers:
+            ws.add_timer(h)
+        for h in services:
+            ws.add_service(h)
+        for h in clients:
+            ws.add_client(h)
         ws.add_guard_condition(self._guard.handle)
         ws.add_guard_condition(self._sigint_gc.handle)
         return ws
 
+    def _serve(self) -> None:
+        """rclpy's own pass: services, timers, events (and a refresh of what the nodes hold)."""
+        self._next_service = time.monotonic() + self.SERVICE_PERIOD_S
+        super().spin_once(timeout_sec=0)
+        self._refresh()  # a node created or destroyed a subscription, timer or service
+
     def spin_once(self, timeout_sec: float | None = None) -> None:
-        now = time.monotonic()
-        if now >= self._next_service:
-            self._next_service = now + self.SERVICE_PERIOD_S
-            super().spin_once(timeout_sec=0)  # services, timers, events: rclpy's own path
-            self._refresh()  # a node created or destroyed a subscription
-        if timeout_sec is None or timeout_sec < 0 or timeout_sec > self.SERVICE_PERIOD_S:
-            timeout_sec = self.SERVICE_PERIOD_S
+        if time.monotonic() >= self._next_service:
+            self._serve()
+        if timeout_sec is None or timeout_sec < 0 or timeout_sec > self.WAIT_MAX_S:
+            timeout_sec = self.WAIT_MAX_S
         try:
             ws = self._fill()
-        except (InvalidHandle, _rclpy.RCLError):  # a subscription destroyed since the refresh
+        except (InvalidHandle, _rclpy.RCLError):  # an entity destroyed since the refresh
             self._key = None
             self._refresh()
             ws = self._fill()
@@ -157,6 +179,12 @@ class DirectExecutor(SingleThreadedExecutor):
                     callback(*got)
                 else:
                     callback(got[0])
+        if self._others != ([], [], []) and (
+            ws.get_ready_entities("timer")
+            or ws.get_ready_entities("service")
+            or ws.get_ready_entities("client")
+        ):
+            self._serve()
 
 
 def make_executor(kind: str) -> Any:

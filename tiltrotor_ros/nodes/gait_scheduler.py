@@ -6,7 +6,6 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 
 from ..config import RunConfig
-from ..core.timebase import time_of
 from ..gaits import GaitFileError
 from .common import EXIT_BAD_INPUT, NodeFailure
 from .time_only import TimeOnlyNode
@@ -25,8 +24,11 @@ class GaitScheduler(TimeOnlyNode):
             f"gait {self.gait.name} 1/{self.gait.scale}, period {self.gait.period_s:g} s"
         )
 
-    def message(self, stamp: int) -> bytes:
-        alpha, rate = self.gait.sample(time_of(stamp))
+    def rate_hz(self, cfg: RunConfig) -> float:
+        return cfg.free.gait_rate_hz
+
+    def message(self, stamp: int, t: float) -> bytes:
+        alpha, rate = self.gait.sample(t, self.interpreted)
         return M.tilt_setpoint(stamp, alpha, rate)
 
 

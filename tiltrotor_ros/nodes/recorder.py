@@ -9,9 +9,12 @@ it has.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
+from typing import Any
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from msgs_schema import contract as C
@@ -42,32 +45,56 @@ class Recorder(Node):
         self.watch = PlantWatch(self, period_s=0.0)
         self.last_message = time.monotonic()
         meta = {"run_config": o.run_config} if o.run_config else {}
+        self.timing = str(p["timing"])
         try:
             # Our MCAP back end (the library's file, byte for byte; a message in a few µs, not
             # ~15), compressing in this thread so each chunk is on disk as soon as it closes.
             self.bag = BagWriter.create(o.bag, namespace=self.get_namespace(), chunk_size=o.chunk_size,
-                                        run_metadata=meta, fast=True, compress_threads=0)  # fmt: skip
+                                        run_metadata=meta, fast=True, compress_threads=0,
+                                        timing=self.timing)  # fmt: skip
         except (BagExistsError, OSError) as exc:
             raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
-        for t in C.ALL_TOPICS:
+        self.lost: dict[str, int] = {}
+        for t in C.topics(self.timing, optional=True):
             topic = C.resolve(t.name, self.get_namespace())
             read = M.stamp_reader(t.type)
+            if self.timing == "free":
+                # What arrives, with the middleware's reception stamp as its log time (batched
+                # reading does not delay it), and what the middleware says it lost.
+                events = SubscriptionEventCallbacks(
+                    message_lost=lambda info, topic=topic: self.on_lost(topic, info)
+                )
+                contract_subscription(
+                    self, t.name,
+                    lambda data, info, topic=topic, read=read: self.on_message(topic, data, read, info),
+                    "free", depth=C.RECORDER_FREE_DEPTH, with_info=True, event_callbacks=events,
+                )  # fmt: skip
+                continue
             contract_subscription(
                 self,
                 t.name,
                 lambda data, topic=topic, read=read: self.on_message(topic, data, read),
             )
-        self.get_logger().info(f"recording {len(C.TOPICS)} topics to {self.bag.path}")
+        self.get_logger().info(f"recording {len(C.topics(self.timing))} topics to {self.bag.path}")
 
     def on_message(
-        self, topic: str, data: bytes, stamp_of: Callable[[bytes], int] = M.stamp_of
+        self,
+        topic: str,
+        data: bytes,
+        stamp_of: Callable[[bytes], int] = M.stamp_of,
+        info: dict[str, int] | None = None,
     ) -> None:
         try:
             stamp = stamp_of(data)
         except CdrError:
             self.get_logger().warning(f"dropped an undecodable message on {topic}")
             return
-        self.bag.write(topic, stamp, bytes(data))
+        if info is None:
+            self.bag.write(topic, stamp, bytes(data))
+        else:
+            received = int(info.get("received_timestamp") or time.time_ns())
+            sent = int(info.get("source_timestamp") or stamp)
+            self.bag.write(topic, stamp, bytes(data), log_time=received, publish_time=sent)
         self.last_message = time.monotonic()
         self.watch.seen = True  # a flight is on: every message follows the plant's odom
 
@@ -77,7 +104,12 @@ class Recorder(Node):
         quiet = time.monotonic() - self.last_message
         return self.watch.gone_for() >= self.plant_gone_s and quiet >= self.plant_gone_s
 
+    def on_lost(self, topic: str, info: Any) -> None:
+        self.lost[topic] = self.lost.get(topic, 0) + int(getattr(info, "total_count_change", 1))
+
     def close(self) -> None:
+        if self.timing == "free":
+            self.bag.add_metadata("tiltrotor_recorder", {"message_lost": json.dumps(self.lost)})
         self.bag.close()
         counts = self.bag.counts()
         self.get_logger().info(f"bag closed: {sum(counts.values())} messages in {self.bag.path}")

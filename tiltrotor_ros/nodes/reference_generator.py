@@ -6,7 +6,6 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 
 from ..config import RunConfig
-from ..core.timebase import time_of
 from .time_only import TimeOnlyNode
 
 
@@ -18,8 +17,11 @@ class ReferenceGenerator(TimeOnlyNode):
         self.ref = cfg.make_reference()
         self.get_logger().info(f"reference {self.ref.name}")
 
-    def message(self, stamp: int) -> bytes:
-        return M.reference(stamp, self.ref.sample_array(time_of(stamp)).tolist())
+    def rate_hz(self, cfg: RunConfig) -> float:
+        return cfg.free.reference_rate_hz
+
+    def message(self, stamp: int, t: float) -> bytes:
+        return M.reference(stamp, self.ref.sample_array(t, self.interpreted).tolist())
 
 
 def main(args: list[str] | None = None) -> int:

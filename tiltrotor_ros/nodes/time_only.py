@@ -1,6 +1,8 @@
 """What the gait scheduler and the reference generator share: a node whose output depends on
-time only. It answers each step's ``odom`` with its message at that stamp (and, with
-``lookahead_steps``, the stamps ahead) and spins batched, off the lockstep's critical path."""
+time only. In lockstep it answers each step's ``odom`` with its message at that stamp (and, with
+``lookahead_steps``, the stamps ahead) and spins batched, off the lockstep's critical path.
+Free-running, it learns the flight's t = 0 from the plant's ``flight_start`` and publishes its
+message for each stamp t0 + k / rate of its own loop, ``set_point_lead_s`` before the stamp."""
 
 from __future__ import annotations
 
@@ -10,10 +12,14 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 
 from ..config import RunConfig
+from ..core import jit
+from ..core.timebase import time_of
+from ..graph.loop import LoopClock
 from ..graph.parameters import options_from, run_config_from
 from .common import (
     Batching,
     PlantWatch,
+    PublicationGate,
     contract_publisher,
     contract_subscription,
     declare_parameters,
@@ -21,11 +27,13 @@ from .common import (
     run_node,
     wait_acked,
 )
+from .free import FreeRunner, Loop, steady_of
 
 
 class TimeOnlyNode(Node):
     """Subclasses set ``NAME`` and ``TOPIC``, build their model from their part of the run in
-    ``setup(cfg)`` and encode one stamp's message in ``message(stamp)``."""
+    ``setup(cfg)``, give their free-running rate in ``rate_hz(cfg)`` and encode one stamp's
+    message in ``message(stamp, t)`` (t: the flight's time of that stamp [s])."""
 
     NAME = ""
     TOPIC = ""
@@ -33,28 +41,87 @@ class TimeOnlyNode(Node):
     def __init__(self) -> None:
         super().__init__(self.NAME)
         p = declare_parameters(self, self.NAME)
-        options_from(self.NAME, p)  # validates them
-        self.setup(run_config_from(self.NAME, p))
-        self.message(0)  # compile the model (or load it from the cache) before any endpoint exists
+        options = options_from(self.NAME, p)
+        # The model's kernels run interpreted (the same source and numbers) unless this process
+        # has numba loaded anyway (a container with the plant): a node of its own then never
+        # loads numba and LLVM, which would triple its memory for a few microseconds per message.
+        self.interpreted = not jit.loaded()
+        cfg = run_config_from(self.NAME, p)
+        self.setup(cfg)
+        self.message(0, 0.0)  # compile (or load) the model before any endpoint exists
         self.lookahead = lookahead_from(p)
-        self.watch = PlantWatch(self, on_gone=self.lookahead.reset)
+        self.watch = PlantWatch(self, on_gone=self.reset)
         self.batching = Batching(p)
-        self.pub = contract_publisher(self, self.TOPIC)
-        contract_subscription(self, C.ODOM, self.on_odom)
+        self.timing = cfg.timing
+        self.pub = contract_publisher(self, self.TOPIC, self.timing)
+        self.gate = PublicationGate(self, {self.TOPIC: self.pub}, options.startup, self.timing)
+        self.loops: list[Loop] = []
+        if self.timing == "free":
+            self.period_ns = round(1e9 / self.rate_hz(cfg))
+            self.lead_ns = round(cfg.free.set_point_lead_s * 1e9)
+            self.end_ns = int(p["steps"]) * cfg.dt_ns  # 0: until the plant is gone
+            self.t0_ns: int | None = None
+            self.loops = [Loop(self.NAME, self.tick)]
+            contract_subscription(self, C.FLIGHT_START, self.on_flight_start, "free")
+        else:
+            contract_subscription(self, C.ODOM, self.on_odom)
 
     def setup(self, cfg: RunConfig) -> None:
         raise NotImplementedError
 
-    def message(self, stamp: int) -> bytes:
+    def rate_hz(self, cfg: RunConfig) -> float:
         raise NotImplementedError
 
+    def message(self, stamp: int, t: float) -> bytes:
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """The plant is gone: the next flight starts at t = 0, with new readers to wait for."""
+        self.lookahead.reset()
+        self.gate.rearm()
+        if self.loops:
+            self.loops[0].clock = None
+            self.t0_ns = None
+
     def on_odom(self, data: bytes) -> None:
+        self.gate.wait()  # a flight's first answer: only once every reader of it is matched
         for stamp in self.lookahead.stamps(M.stamp_of(data)):
-            self.pub.publish(self.message(stamp))
+            self.pub.publish(self.message(stamp, time_of(stamp)))
+
+    # -- free-running ---------------------------------------------------------------------
+    def on_flight_start(self, data: bytes) -> None:
+        t0 = M.decode_flight_start(data)
+        if t0 == self.t0_ns:
+            return
+        self.t0_ns = t0
+        clock = LoopClock(self.period_ns / 1e9, warn=self.get_logger().warning,
+                          name=f"{self.NAME} loop")  # fmt: skip
+        clock.start(steady_of(t0 - self.lead_ns))
+        self.loops[0].clock = clock
+        self.get_logger().info(f"flight starts at host time {t0} ns: publishing at "
+                               f"{1e9 / self.period_ns:g} Hz")  # fmt: skip
+
+    def tick(self, index: int) -> None:
+        assert self.t0_ns is not None
+        offset = index * self.period_ns
+        if self.end_ns and offset >= self.end_ns:  # past the flight's last step
+            self.loops[0].clock = None
+            return
+        self.gate.wait()  # a flight's first message: only once every reader of it is matched
+        self.pub.publish(self.message(self.t0_ns + offset, offset / 1e9))
+
+    def after_messages(self) -> None:
+        pass
 
     def close(self) -> None:
         wait_acked([self.pub])
 
+    def spin(self) -> int:
+        if self.timing == "free":
+            FreeRunner(self.executor, [self]).run(until=lambda: False)
+            return 0
+        return self.batching.spin(self)
+
     @classmethod
     def main(cls, args: list[str] | None = None) -> int:
-        return run_node(cls, spin=lambda n: n.batching.spin(n), args=args)
+        return run_node(cls, spin=lambda n: n.spin(), args=args)

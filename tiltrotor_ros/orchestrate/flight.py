@@ -68,6 +68,10 @@ class FlightResult:
     # With real-time pacing: how late the plant's steps were against the wall clock [s]
     # ({"p50_s", "p99_s", "max_s", "steps"}), as it reported at the end.
     pacing: dict[str, float] | None = None
+    timing: str = "lockstep"
+    # Free-running: the plant's own account of its loop and of the commands it applied, as it
+    # reported at the end (sim_node/free_plant.FreePlant.summary).
+    plant_timing: dict[str, Any] | None = None
 
     def summary(self) -> dict[str, Any]:
         ev = self.evaluation
@@ -88,6 +92,8 @@ class FlightResult:
             "compile_time_s": self.compile_time_s,
             "layout": self.layout,
             "pacing": self.pacing,
+            "timing": self.timing,
+            "plant_timing": self.plant_timing,
             "evaluation": ev,
         }
 
@@ -214,6 +220,13 @@ def fly(
         raise FlightError(f"layout {layout!r}: must be one of {', '.join(LAYOUTS)}")
     if not (0.0 <= real_time < 1e3):
         raise FlightError(f"real-time factor {real_time!r}: must be >= 0 (0: as fast as possible)")
+    if cfg.transport.active:
+        raise FlightError("--command-delay-steps, --command-loss and --rotor-feedback model a link "
+                          "in the engine (tiltrotor sim); the graph's link is real: fly it with "
+                          "--timing free and read its latency in the evaluation")  # fmt: skip
+    if cfg.timing == "free" and real_time > 0:
+        raise FlightError("--real-time paces a lockstep flight; a free-running one (--timing free) "
+                          "runs on the wall clock already")  # fmt: skip
     from ..engine import warm_up
 
     bag = Path(bag).resolve()
@@ -251,6 +264,7 @@ def fly(
         elif rep["kind"] == "done":
             sim["ended"] = time.monotonic()
             sim["pacing"] = rep.get("pacing")
+            sim["plant_timing"] = rep.get("timing")
 
     env = child_env(lease.id)
     if executor is not None:
@@ -278,7 +292,8 @@ def fly(
                 codes.update(sup.stop(STOP_ORDER[2:]))
             sim["ended"] = sim["ended"] or time.monotonic()
             if not failure:
-                failure = "; ".join(f"{n} {describe(c)}: {sup.children[n].last_problem()}"
+                failure = "; ".join(f"{n} {sup.children[n].describe_exit()}: "
+                                    f"{sup.children[n].last_problem()}"
                                     for n, c in codes.items() if c != 0)  # fmt: skip
             processes = {n: c.reports.get("resources") for n, c in sup.children.items()}
     finally:
@@ -292,7 +307,8 @@ def fly(
         status=status, bag=str(bag), domain_id=lease.id, exit_codes=codes, steps=0,
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
         message=failure, logs=str(logdir), processes=processes, compile_time_s=compile_s,
-        layout=layout, pacing=sim.get("pacing"),
+        layout=layout, pacing=sim.get("pacing"), timing=cfg.timing,
+        plant_timing=sim.get("plant_timing"),
     )  # fmt: skip
     _finish_bag(result, bag, cfg, params_file, evaluate_bag, namespace)
     return result
@@ -361,6 +377,24 @@ def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Pa
     from ..bag.evaluate import evaluate
     from ..bag.reader import BagError, read_flight
 
+    if cfg.timing == "free":
+        from ..bag.free_eval import evaluate_free
+
+        try:
+            result.evaluation = evaluate_free(bag, cfg.sup_start_s, cfg.limits)
+            result.steps = result.evaluation["steps"]
+        except BagError as exc:
+            result.message = (result.message + "; " if result.message else "") + str(exc)
+            if result.status == "ok":
+                result.status = "failed"
+            return
+        if result.status == "ok" and result.evaluation.get("status") == "diverged":
+            result.status = "diverged"
+            d = result.evaluation.get("divergence") or {}
+            result.message = (
+                f"diverged at t = {d.get('t_s', float('nan')):.3f} s: {d.get('reason', '')}"
+            )
+        return
     try:
         flight = read_flight(bag)
         result.evaluation = evaluate(flight, cfg.sup_start_s, cfg.limits)

@@ -22,7 +22,12 @@ from typing import Any
 
 from ..graph.status import PARENT_PID, STATUS_FD
 
-STOP_GRACE_S = (5.0, 3.0)  # after SIGINT, then after SIGTERM, before SIGKILL
+# The staged stop: SIGINT, then SIGTERM, then SIGKILL. Each stage gives a child at least its
+# grace; after it, a child whose CPU time still grows (a slow host, a long shutdown) is given
+# more, up to STOP_PATIENCE_S, and one whose CPU time stopped growing for STALL_S is escalated.
+STOP_GRACE_S = (5.0, 3.0)  # after SIGINT, then after SIGTERM
+STOP_PATIENCE_S = 60.0
+STALL_S = 1.0
 LOG_TAIL_BYTES = 64 * 1024
 
 
@@ -34,6 +39,8 @@ class Child:
     proc: subprocess.Popen
     log_path: Path
     reports: dict[str, dict[str, Any]] = field(default_factory=dict)  # latest report per kind
+    # How the supervisor stopped it: [(signal name, seconds it was given, still working?)].
+    stop_story: list[tuple[str, float, bool]] = field(default_factory=list)
     _reader: threading.Thread | None = field(default=None, repr=False)
 
     @property
@@ -45,7 +52,17 @@ class Child:
         return self.proc.poll()
 
     def describe_exit(self) -> str:
-        return describe(self.proc.poll())
+        """How it ended; for a child the supervisor had to kill, what it was given first."""
+        code = self.proc.poll()
+        text = describe(code)
+        if code == -signal.SIGKILL and self.stop_story:
+            steps = ", ".join(f"{sig} for {s:.1f} s" for sig, s, _ in self.stop_story
+                              if sig != "SIGKILL")  # fmt: skip
+            idle = not any(busy for _, _, busy in self.stop_story)
+            text += (f" after it did not stop on {steps} "
+                     + ("(its CPU time had stopped growing: stuck, not slow)" if idle else
+                        f"(still working: more than {STOP_PATIENCE_S:g} s per stage)"))  # fmt: skip
+        return text
 
     def last_problem(self) -> str:
         """The last warning or error line of its log, or that there was none."""
@@ -146,11 +163,12 @@ class Supervisor:
     ) -> dict[str, int | None]:
         """Stop the children stage by stage (the names of a stage together): SIGINT, then
         SIGTERM after ``grace[0]``, SIGKILL after ``grace[1]`` more (a stopped process is
-        continued first). Returns exit codes."""
+        continued first), each stage extended while a child keeps using CPU (``_stop``).
+        Returns exit codes."""
         codes = {}
         for stage in stages:
             kids = [self.children[n] for n in stage if n in self.children]
-            _stop([c.proc for c in kids], grace)
+            _stop(kids, grace)
             for c in kids:
                 codes[c.name] = c.proc.poll()
                 if c._reader is not None:
@@ -158,24 +176,59 @@ class Supervisor:
         return codes
 
 
-def _stop(procs: list[subprocess.Popen], grace: tuple[float, float]) -> None:
+def cpu_ticks(pid: int) -> int | None:
+    """User + system CPU time of a process in clock ticks (Linux ``/proc``), None if unknown."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15 of stat)
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _stop(children: list[Child], grace: tuple[float, float],
+          patience_s: float = STOP_PATIENCE_S, stall_s: float = STALL_S) -> None:  # fmt: skip
+    """Stop ``children`` together: each signal, then wait until they exit, at least the stage's
+    grace and, for a child still using CPU, up to ``patience_s``; escalate the others."""
     for sig, wait_s in (
         (signal.SIGINT, grace[0]),
         (signal.SIGTERM, grace[1]),
         (signal.SIGKILL, 5.0),
     ):
-        running = [p for p in procs if p.poll() is None]
+        running = [c for c in children if c.proc.poll() is None]
         if not running:
             return
-        for p in running:
+        for c in running:
             with contextlib.suppress(ProcessLookupError):
                 if sig != signal.SIGKILL:
-                    os.kill(p.pid, signal.SIGCONT)  # a stopped process cannot handle signals
-                p.send_signal(sig)
-        end = time.monotonic() + wait_s
-        for p in running:
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                p.wait(timeout=max(0.0, end - time.monotonic()))
+                    os.kill(c.pid, signal.SIGCONT)  # a stopped process cannot handle signals
+                c.proc.send_signal(sig)
+        start = time.monotonic()
+        busy = {c.pid: False for c in running}
+        last = {c.pid: (cpu_ticks(c.pid), start) for c in running}
+        while True:
+            running = [c for c in running if c.proc.poll() is None]
+            now = time.monotonic()
+            if not running or (sig == signal.SIGKILL and now - start > wait_s):
+                break
+            if now - start >= wait_s:
+                working = []
+                for c in running:
+                    ticks = last[c.pid][0]
+                    now_ticks = cpu_ticks(c.pid)
+                    if now_ticks is not None and now_ticks != ticks:
+                        last[c.pid] = (now_ticks, now)
+                        busy[c.pid] = True
+                    if now_ticks is not None and now - last[c.pid][1] < stall_s:
+                        working.append(c)
+                if not working or now - start >= patience_s:
+                    break
+            time.sleep(0.05)
+        for c in children:
+            if c.pid in busy:
+                c.stop_story.append(
+                    (signal.Signals(sig).name, time.monotonic() - start, busy[c.pid])
+                )
 
 
 def wait_until(condition: Callable[[], bool], timeout: float, period: float = 0.05) -> bool:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..config import RunConfig
+from ..config.timing import FreeTiming
 from ..core import fields
 from ..gaits import GAIT_NAMES
 from ..gaits.construct import MIRRORED_SIGNS, NOTES_SIGNS
@@ -31,7 +32,9 @@ SIGN_NAMES = {"notes": NOTES_SIGNS, "mirrored": MIRRORED_SIGNS}
 # Set by the cells a study runs (its [run] table), so not axes then; never axes: the gait file
 # fields (a study's gaits are its reconstruction parameters).
 CELL_FIELDS = ("gait", "period_s", "reference", "decoupler", "duration_s", "scale")
-NEVER_AXES = ("gait_file", "gait_toml")
+NEVER_AXES = ("gait_file", "gait_toml", "timing")  # (the engine flies lockstep only)
+# the free-running graph's own settings: the engine has no use for them (its link is ``transport``)
+NEVER_AXES += tuple(leaf.name for leaf in fields.leaves(FreeTiming))
 _LEAVES = {leaf.name: leaf for leaf in fields.leaves(RunConfig)}
 
 
@@ -85,8 +88,14 @@ def target(name: str, cells_mode: bool = True) -> Target:
     if leaf is None:
         raise StudyError(f"unknown axis {name!r} (axes: {known_axes_text()})")
     if name in NEVER_AXES or (cells_mode and name in CELL_FIELDS):
-        why = ("a study's gaits are varied through its gait parameters" if name in NEVER_AXES
-               else "the cells in [run] set it (use [run] cells = \"one\" to vary it)")  # fmt: skip
+        if name in ("gait_file", "gait_toml"):
+            why = "a study's gaits are varied through its gait parameters"
+        elif name in NEVER_AXES:
+            why = ("the engine flies lockstep: free-running timing is the node graph's; its link "
+                   "is studied with command_delay_steps, command_loss and rotor_feedback")  # fmt: skip
+        else:
+            why = 'the cells in [run] set it (use [run] cells = "one" to vary it)'
+
         raise StudyError(f"axis {name!r} cannot be swept: {why}")
     return Target(name, leaf=leaf)
 

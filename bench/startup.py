@@ -1,0 +1,161 @@
+"""Benchmark: many short flights in a row, the way a new user flies them, counting failures.
+
+    python bench/startup.py [--flights 100] [--duration 1] [--layout process|container|both]
+                            [--stress] [--timing lockstep|free] [--json]
+
+Each flight is ``tiltrotor fly --duration D`` through the Python API (a fresh set of node
+processes, a fresh domain, a bag in a temporary folder, evaluated). A flight counts as failed
+when its status is not ``ok`` (a lost first message shows up as the plant's watchdog or an
+incomplete bag). ``--stress`` loads every core with a stress process for the whole series
+(``stress-ng --cpu N`` when installed, else N Python busy loops), as the ROS 2 real-time working
+group measures. Prints per layout: flights, failures (with their messages), and the wall time of
+a flight from ``fly()`` to its result (p50, max) and the start-up part of it (``fly()`` until the
+plant's first step). Figures, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from tiltrotor_ros.engine import RunConfig
+from tiltrotor_ros.orchestrate import fly
+from tiltrotor_ros.orchestrate.flight import LAYOUTS
+
+
+def cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+class Stress:
+    """A CPU hog on every core for the duration of a ``with`` block."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.procs: list[subprocess.Popen] = []
+        self.kind = ""
+
+    def __enter__(self) -> Stress:
+        if shutil.which("stress-ng"):
+            self.kind = f"stress-ng --cpu {self.n}"
+            self.procs = [subprocess.Popen(["stress-ng", "--cpu", str(self.n), "--quiet"],
+                                           start_new_session=True)]  # fmt: skip
+        else:
+            self.kind = f"{self.n} python busy loops"
+            self.procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                                           start_new_session=True) for _ in range(self.n)]  # fmt: skip
+        time.sleep(1.0)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for p in self.procs:
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in self.procs:
+            p.wait()
+
+
+def series(layout: str, args: argparse.Namespace) -> dict:
+    cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=args.duration,
+                    sup_start_s=0.0)  # fmt: skip
+    failures: list[str] = []
+    walls: list[float] = []
+    starts: list[float] = []
+    extra = {"timing": args.timing} if args.timing != "lockstep" else {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.flights):
+            began = time.monotonic()
+            first: dict[str, float] = {}
+
+            def progress(t: float, total: float, first: dict[str, float] = first) -> None:
+                first.setdefault("t", time.monotonic())
+
+            r = fly(cfg, Path(tmp) / f"f{i}", layout=layout, progress=progress, **extra)
+            walls.append(time.monotonic() - began)
+            if "t" in first:
+                starts.append(first["t"] - began)
+            if r.status != "ok":
+                failures.append(f"flight {i + 1}: {r.status}: {r.message}")
+                print(f"  [{layout}] {failures[-1]}", file=sys.stderr, flush=True)
+                if args.keep_failed:
+                    keep = Path(args.keep_failed) / f"{layout}_{i + 1}"
+                    keep.mkdir(parents=True, exist_ok=True)
+                    if (Path(tmp) / f"f{i}").exists():
+                        shutil.move(str(Path(tmp) / f"f{i}"), keep / "bag")
+                    if r.logs and Path(r.logs).exists():
+                        shutil.copytree(r.logs, keep / "logs")
+            shutil.rmtree(Path(tmp) / f"f{i}", ignore_errors=True)
+            if (i + 1) % 10 == 0:
+                print(f"  [{layout}] {i + 1}/{args.flights} flown, {len(failures)} failed",
+                      file=sys.stderr, flush=True)  # fmt: skip
+    q = lambda xs, f: round(sorted(xs)[min(len(xs) - 1, int(f * len(xs)))], 2) if xs else None  # noqa: E731
+    return {
+        "layout": layout,
+        "flights": args.flights,
+        "failures": len(failures),
+        "failure_messages": failures,
+        "flight_wall_s_p50": q(walls, 0.5),
+        "flight_wall_s_max": round(max(walls), 2) if walls else None,
+        # fly() until the plant's first simulated second is done: start-up plus one second
+        "to_first_progress_s_p50": q(starts, 0.5),
+        "to_first_progress_s_max": round(max(starts), 2) if starts else None,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    ap.add_argument("--flights", type=int, default=100)
+    ap.add_argument("--duration", type=float, default=1.0)
+    ap.add_argument("--layout", choices=(*LAYOUTS, "both"), default="both")
+    ap.add_argument("--gait", default="walk")
+    ap.add_argument("--reference", default="line")
+    ap.add_argument("--timing", default="lockstep")
+    ap.add_argument("--stress", action="store_true", help="load every core during the series")
+    ap.add_argument("--keep-failed", metavar="DIR", default="",
+                    help="move the bags (and log folders) of failed flights into DIR")  # fmt: skip
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    layouts = LAYOUTS if args.layout == "both" else (args.layout,)
+    started = time.monotonic()
+    load = Stress(cores()) if args.stress else None
+    if load:
+        load.__enter__()
+    try:
+        results = [series(layout, args) for layout in layouts]
+    finally:
+        if load:
+            load.__exit__()
+    out = {
+        "flights_per_layout": args.flights,
+        "duration_s": args.duration,
+        "timing": args.timing,
+        "cores": cores(),
+        "stress": load.kind if load else "none",
+        "wall_s": round(time.monotonic() - started, 1),
+        "layouts": results,
+    }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{args.flights} flights of {args.duration:g} s per layout, {args.timing}, "
+          f"stress: {out['stress']}, {out['cores']} cores, {out['wall_s']} s in all")  # fmt: skip
+    for r in results:
+        print(f"  {r['layout']:10s} failures {r['failures']}/{r['flights']}; flight wall p50 "
+              f"{r['flight_wall_s_p50']} s, max {r['flight_wall_s_max']} s; to the first "
+              f"simulated second p50 {r['to_first_progress_s_p50']} s, max "
+              f"{r['to_first_progress_s_max']} s")  # fmt: skip
+        for m in r["failure_messages"]:
+            print(f"    {m}")
+    return 0 if all(r["failures"] == 0 for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

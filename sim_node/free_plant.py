@@ -1,0 +1,267 @@
+"""The plant free-running (``timing: free``): the vehicle, on the wall clock at 1 kHz.
+
+It announces the flight's t = 0 (``flight_start``, ``start_lead_s`` ahead on the host clock),
+publishes odom(t_0) at t_0, then at each deadline t_k+1 of its loop (``graph.loop``: ``next +=
+period``, cycles it was too late for skipped and counted) integrates the interval [t_k, t_k+1)
+with the newest rotor command it holds (zero-order hold) and the newest tilt set point stamped at
+or before t_k, publishes what it applied (``rotor_state``, stamp t_k), its loop's row
+(``plant_status``, stamp t_k) and odom(t_k+1). When every message arrives within its cycle this is
+the lockstep's flight: each interval applies the command that answered its own odom.
+
+The plant is the world: a late loop does not stop time. A cycle that skipped m cycles integrates
+its m + 1 intervals (one step of dt each, the same command held) and publishes one odom. No new
+command for ``command_timeout_s`` raises COMMAND_LOST in its status and one log line (and one when
+commands return); the physics keeps running. ``odom_loss`` drops that fraction of its odometry
+(seeded), a fault injection for tests and studies.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from msgs_schema.cdr import CdrError
+from tiltrotor_ros.config import RunConfig
+from tiltrotor_ros.core.params import SPIN
+from tiltrotor_ros.core.plant import (
+    APPLIED_SIZE,
+    OBS_SIZE,
+    PlantInputError,
+    applied_into,
+    check_vector,
+    observe_into,
+    step,
+)
+from tiltrotor_ros.core.state import STATE_SIZE, initial_state
+from tiltrotor_ros.graph import messages as G
+from tiltrotor_ros.graph import status
+from tiltrotor_ros.graph.failsafe import (
+    COMMAND_LOST,
+    COMMAND_STALE,
+    TILT_STALE,
+    CommandWatch,
+)
+from tiltrotor_ros.graph.loop import Histogram, LoopClock
+from tiltrotor_ros.graph.markers import vehicle_markers
+from tiltrotor_ros.nodes.common import EXIT_BAD_INPUT, NodeFailure
+from tiltrotor_ros.nodes.free import Held, Loop, host_ns, steady_of
+
+KEEP = 64  # set points held (newest first): 64 ms at 1 kHz
+
+
+class FreePlant:
+    """The free-running plant's state and cycle; the node owns the endpoints (``pub``)."""
+
+    def __init__(self, node: Any, cfg: RunConfig, pub: dict[str, Any], markers_every: int) -> None:
+        self.node = node
+        self.cfg = cfg
+        self.ft = cfg.free
+        self.pub = pub
+        self.markers_every = markers_every
+        self.dt_ns = cfg.dt_ns
+        self.dt = cfg.dt_ns / 1e9
+        self.steps = cfg.steps
+        self.vehicle = cfg.vehicle.kernel
+        self.actuators = cfg.actuators.kernel
+        self.method = node.method
+        self.x = initial_state(rotor_speed=cfg.initial_rotor_speed)
+        self.x1 = np.empty(STATE_SIZE)
+        self.obs = np.empty(OBS_SIZE)
+        self.applied = np.empty(APPLIED_SIZE)
+        self.scratch = np.empty(APPLIED_SIZE)
+        self.cmd_default = np.array([s * cfg.initial_rotor_speed for s in SPIN])
+        self.cmd: tuple[int, bytes, int] | None = None  # (stamp, data, received) newest by stamp
+        self.cmd_values: np.ndarray = self.cmd_default
+        self.cmd_decoded = -1  # stamp of the command in cmd_values
+        self.tilts = Held(KEEP)
+        self.watch = CommandWatch(self.ft.command_timeout_s)
+        self.rng = np.random.default_rng(self.ft.odom_loss_seed)
+        self.t0_ns = 0
+        self.last: int | None = None  # the loop index of the last odom published
+        self.loop = Loop("plant", self.tick, drain=True, priority=0)
+        self.loops = [self.loop]
+        self.done = False
+        # what the run reports (status pipe, log, plant_status)
+        self.e2e = Histogram(1e-5, 5000)  # command arrival - its stamp, per command applied [s]
+        self.applied_last = -1
+        self.commands_applied = 0
+        self.stale_cycles = 0
+        self.tilt_stale_cycles = 0
+        self.odom_dropped = 0
+        self.odom_published = 0
+        self.reordered = 0
+        self.per_second = max(1, round(1.0 / self.dt))
+
+    # -- inputs ------------------------------------------------------------------------------
+    def on_command(self, data: bytes, info: dict[str, int]) -> None:
+        try:
+            stamp = M.stamp_of(data)
+        except CdrError as exc:
+            raise NodeFailure(f"rejected rotor_cmd: {exc}", EXIT_BAD_INPUT) from None
+        if self.cmd is not None and stamp < self.cmd[0]:
+            self.reordered += 1
+            return
+        self.cmd = (stamp, bytes(data), int(info.get("received_timestamp") or host_ns()))
+
+    def on_tilt(self, data: bytes, info: dict[str, int]) -> None:
+        try:
+            stamp, alpha, rate = M.decode_tilt_setpoint(data)
+            value = (np.array(check_vector("tilt_setpoint position", alpha)),
+                     np.array(check_vector("tilt_setpoint velocity", rate)))  # fmt: skip
+        except (CdrError, PlantInputError) as exc:
+            raise NodeFailure(f"rejected tilt_setpoint: {exc}", EXIT_BAD_INPUT) from None
+        self.tilts.put(stamp, value)
+
+    def after_messages(self) -> None:
+        pass
+
+    # -- the loop -----------------------------------------------------------------------------
+    def announce(self) -> None:
+        """Pick the flight's t = 0 ``start_lead_s`` ahead, announce it, start the loop there."""
+        self.t0_ns = host_ns() + round(self.ft.start_lead_s * 1e9)
+        self.pub[C.FLIGHT_START].publish(M.flight_start(self.t0_ns))
+        clock = LoopClock(self.dt, warn=self.node.get_logger().warning, name="plant loop")
+        clock.start(steady_of(self.t0_ns))
+        self.loop.clock = clock
+        self.node.get_logger().info(
+            f"free-running: t = 0 at host time {self.t0_ns} ns ({self.ft.start_lead_s:g} s ahead), "
+            f"{self.steps} cycles of {self.dt * 1e3:g} ms"
+        )
+        status.report("started", steps=self.steps, total=self.steps * self.dt, t0_ns=self.t0_ns)
+
+    def _command(self, t_k: int) -> tuple[np.ndarray, float, float]:
+        """(command, its age at t_k [s], its latency [s]) of the newest command held."""
+        if self.cmd is None:
+            return self.cmd_default, (t_k - self.t0_ns) / 1e9 if t_k > self.t0_ns else 0.0, math.nan
+        stamp, data, rx = self.cmd
+        if stamp != self.cmd_decoded:
+            try:
+                _, speed, _ = M.decode_rotor_cmd(data)
+                self.cmd_values = np.array(check_vector("rotor_cmd", speed))
+            except (CdrError, PlantInputError) as exc:
+                raise NodeFailure(
+                    f"rejected command stamped {stamp} ns: {exc}", EXIT_BAD_INPUT
+                ) from None
+            self.cmd_decoded = stamp
+        return self.cmd_values, (t_k - stamp) / 1e9, (rx - stamp) / 1e9
+
+    def _tilt(self, t_ns: int) -> tuple[np.ndarray, np.ndarray, float]:
+        held = self.tilts.at(t_ns)
+        if held is None:
+            return np.zeros(4), np.zeros(4), math.inf
+        stamp, (alpha, rate) = held
+        return alpha, rate, (t_ns - stamp) / 1e9
+
+    def _publish_odom(self, index: int) -> None:
+        stamp = self.t0_ns + index * self.dt_ns
+        observe_into(self.x, self.obs)
+        if self.ft.odom_loss > 0 and self.rng.random() < self.ft.odom_loss:
+            self.odom_dropped += 1
+        else:
+            self.pub[C.ODOM].publish(G.odom(stamp, self.obs))
+            self.odom_published += 1
+        if self.markers_every and index % self.markers_every == 0:
+            ref_now = self.node.reference.sample_array(index * self.dt)
+            markers = vehicle_markers(
+                stamp, self.obs, self.applied, self.cfg.vehicle, ref_now, self.node.path
+            )
+            self.pub[C.VEHICLE_MARKERS].publish(markers)
+
+    def tick(self, index: int) -> None:
+        if self.last is None:  # t_0: the first odom; nothing to integrate yet
+            self._publish_odom(0)
+            self.last = 0
+            return
+        k = self.last
+        n = min(index, self.steps) - k  # intervals to integrate: this one and any skipped
+        t_k = self.t0_ns + k * self.dt_ns
+        cmd, cmd_age, latency = self._command(t_k)
+        if self.cmd is not None and self.cmd[0] != self.applied_last:
+            self.applied_last = self.cmd[0]
+            self.commands_applied += 1
+            if math.isfinite(latency):
+                self.e2e.add(max(0.0, latency))
+        bits = 0
+        if cmd_age >= self.dt - 1e-12:
+            bits |= COMMAND_STALE
+            self.stale_cycles += 1
+        tilt_age = math.inf
+        for j in range(n):
+            alpha, rate, age = self._tilt(t_k + j * self.dt_ns)
+            applied = self.applied if j == 0 else self.scratch
+            applied_into(self.x, cmd, alpha, rate, self.actuators, self.dt, applied)
+            step(self.x, cmd, alpha, rate, self.vehicle, self.actuators, self.dt, self.method,
+                 self.x1)  # fmt: skip
+            self.x, self.x1 = self.x1, self.x
+            if j == 0:
+                tilt_age = age
+        if tilt_age >= self.dt - 1e-12:
+            bits |= TILT_STALE
+            self.tilt_stale_cycles += 1
+        ev = self.watch.update((t_k - self.t0_ns) / 1e9, cmd_age)
+        if ev is not None:
+            if ev.entered:
+                self.node.get_logger().warning(f"at t = {ev.t_s:.3f} s: {ev.line()}")
+            else:
+                self.node.get_logger().info(f"at t = {ev.t_s:.3f} s: {ev.line()}")
+        if self.watch.lost:
+            bits |= COMMAND_LOST
+        clock = self.loop.clock
+        assert clock is not None
+        self.pub[C.ROTOR_STATE].publish(G.rotor_state(t_k, self.applied))
+        self.pub[C.PLANT_STATUS].publish(M.plant_status(t_k, (
+            float(k), float(n), float(clock.missed), clock.late_s, cmd_age,
+            latency, tilt_age if math.isfinite(tilt_age) else -1.0, float(bits),
+        )))  # fmt: skip
+        if not all(math.isfinite(v) for v in self.x.tolist()):
+            raise NodeFailure(f"state diverged (non-finite) at t = {(k + n) * self.dt:.3f} s")
+        self.last = k + n
+        if self.last >= self.steps:
+            self.finish()
+            return
+        self._publish_odom(self.last)
+        if self.last // self.per_second != k // self.per_second:
+            status.report("progress", t=round(self.last * self.dt, 9), total=self.steps * self.dt)
+
+    def finish(self) -> None:
+        self.done = True
+        summary = self.summary()
+        status.report("progress", t=round(self.steps * self.dt, 9), total=self.steps * self.dt)
+        status.report("done", steps=self.steps, timing=summary)
+        lat = summary["command_latency_ms"]
+        self.node.get_logger().info(
+            f"flight complete (free-running): {summary['loop']['cycles']} cycles, "
+            f"{summary['loop']['missed']} missed, {self.stale_cycles} with a stale command; "
+            f"odom -> applied command p50 {lat['p50']} ms, p99 {lat['p99']} ms, max {lat['max']} ms"
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """What the flight's result reports of the plant's loop (times in ms)."""
+        clock = self.loop.clock
+        h = self.e2e
+
+        def ms(v: float | None) -> float | None:
+            return None if v is None else round(v * 1e3, 4)
+
+        return {
+            "t0_ns": self.t0_ns,
+            "loop": clock.summary() if clock else None,
+            "commands_applied": self.commands_applied,
+            "command_latency_ms": {
+                "p50": ms(h.quantile(0.5)), "p99": ms(h.quantile(0.99)),
+                "max": ms(h.max) if h.n else None, "n": h.n,
+                "late": h.above(200e-6), "lost": h.above(1e-3),
+            },
+            "stale_command_cycles": self.stale_cycles,
+            "stale_tilt_cycles": self.tilt_stale_cycles,
+            "command_lost_events": [
+                {"t_s": round(e.t_s, 6), "entered": e.entered} for e in self.watch.events
+            ],
+            "odom_published": self.odom_published,
+            "odom_dropped": self.odom_dropped,
+            "commands_reordered": self.reordered,
+        }  # fmt: skip

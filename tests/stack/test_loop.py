@@ -1,0 +1,165 @@
+"""The fixed-rate loop's clock and accounting, the latest-value holder and the fail-safe ladder,
+on a fake clock (no ROS)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tiltrotor_ros.graph.failsafe import (
+    HOLD,
+    REFERENCE_HOLD,
+    STOP,
+    TILT_HOLD,
+    WAITING,
+    CommandWatch,
+    FailsafeLimits,
+    Ladder,
+)
+from tiltrotor_ros.graph.latest import Latest
+from tiltrotor_ros.graph.loop import Histogram, LoopClock, RunningStats
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def _run(loop: LoopClock, clock: Clock, work: list[float]) -> list[int]:
+    """Run one cycle per entry of ``work`` (its execution time), sleeping to each deadline."""
+    out = []
+    for w in work:
+        clock.t = max(clock.t, loop.deadline)  # sleep until due (never early)
+        out.append(loop.begin())
+        clock.t += w
+        loop.end()
+    return out
+
+
+def test_an_on_time_loop_runs_every_cycle_at_its_period():
+    clock = Clock()
+    loop = LoopClock(1e-3, clock)
+    loop.start()
+    idx = _run(loop, clock, [2e-4] * 100)
+    assert idx == list(range(100)) and loop.missed == 0 and loop.overruns == 0
+    s = loop.summary()
+    assert s["on_time_fraction"] == 1.0
+    assert s["periodicity_ms"]["mean"] == pytest.approx(1.0) and s["periodicity_ms"]["std"] < 1e-9
+    assert s["execution_ms"]["mean"] == pytest.approx(0.2)
+
+
+def test_a_late_cycle_skips_what_it_missed_never_bursts_and_warns_once_a_second():
+    clock = Clock()
+    warnings: list[str] = []
+    loop = LoopClock(1e-3, clock, warn=warnings.append, name="plant")
+    loop.start()
+    # cycle 3 (begun at +3 ms) takes 3.5 ms: the deadlines of 4 and 5 have passed, they are
+    # skipped, and cycle 6 runs at once (0.5 ms late), then the loop is back on its grid
+    idx = _run(loop, clock, [1e-4, 1e-4, 1e-4, 3.5e-3, 1e-4, 1e-4])
+    assert idx == [0, 1, 2, 3, 6, 7]
+    assert loop.missed == 2 and loop.overruns == 1 and loop.cycles == 6
+    assert loop.deadline == pytest.approx(100.0 + 8e-3)
+    assert loop.lateness.max == pytest.approx(0.5e-3)
+    assert len(warnings) == 1 and "2 cycle(s) of 1 ms skipped" in warnings[0]
+    # a second overrun within the same second is counted, not logged
+    _run(loop, clock, [2.5e-3, 1e-4])
+    assert loop.overruns == 2 and len(warnings) == 1
+    clock.t += 1.0  # a second later: the next overrun is logged, with what was not
+    _run(loop, clock, [1e-4])
+    assert len(warnings) == 2 and "cycle(s)" in warnings[1]
+    assert loop.summary()["on_time_fraction"] == pytest.approx(
+        loop.cycles / (loop.cycles + loop.missed)
+    )
+
+
+def test_lateness_below_a_period_is_measured_not_skipped():
+    clock = Clock()
+    loop = LoopClock(1e-3, clock)
+    loop.start()
+    clock.t += 4e-4  # the first cycle begins 0.4 ms late
+    assert loop.begin() == 0 and loop.missed == 0
+    loop.end()
+    assert loop.lateness.max == pytest.approx(4e-4)
+    with pytest.raises(ValueError):
+        LoopClock(0.0)
+
+
+@given(st.lists(st.floats(0, 1e3, allow_nan=False), min_size=2, max_size=200))
+def test_running_stats_match_numpy(xs):
+    s = RunningStats()
+    for x in xs:
+        s.add(x)
+    assert s.mean == pytest.approx(np.mean(xs), rel=1e-9, abs=1e-9)
+    assert s.std == pytest.approx(np.std(xs, ddof=1), rel=1e-6, abs=1e-6)
+    assert (s.min, s.max) == (min(xs), max(xs))
+
+
+def test_histogram_quantiles_are_within_a_bin_and_count_what_lies_above():
+    rng = np.random.default_rng(3)
+    xs = rng.exponential(1e-4, 10_000)
+    h = Histogram(1e-5, 1000)
+    for x in xs:
+        h.add(float(x))
+    for q in (0.5, 0.99):
+        assert abs(h.quantile(q) - np.quantile(xs, q)) <= 1e-5
+    assert h.above(2e-4) == int(np.count_nonzero(xs >= 2e-4))
+    assert h.quantile(1.0) == xs.max()
+    assert Histogram(1.0, 3).quantile(0.5) is None
+
+
+def test_the_latest_value_is_kept_an_older_one_dropped_and_ages_are_from_stamps():
+    inp = Latest("odom")
+    assert inp.age_s(5) == math.inf
+    assert inp.put("a", 1_000_000, 1_100_000)
+    assert not inp.put("old", 500_000, 1_200_000)  # reordered: dropped
+    assert inp.reordered == 1 and inp.value == "a"
+    assert inp.age_s(3_000_000) == pytest.approx(2e-3)
+    assert inp.fresh and inp.take() == "a" and not inp.fresh
+
+
+LIM = FailsafeLimits(state_timeout_s=0.02, state_lost_s=0.5, reference_timeout_s=0.1,
+                     tilt_timeout_s=0.1)  # fmt: skip
+
+
+def test_the_ladder_holds_then_stops_on_stale_state_and_recovers():
+    lad = Ladder(LIM)
+    assert lad.update(0.0, math.inf, 0.0, 0.0) == [] and lad.bits == WAITING
+    assert not lad.commanding
+    assert lad.update(0.001, 0.001, 0.001, 0.001) == [] and lad.bits == 0 and lad.commanding
+    ev = lad.update(0.05, 0.021, 0.001, 0.001)
+    assert [(e.what, e.entered) for e in ev] == [("hold", True)] and lad.bits == HOLD
+    ev = lad.update(0.6, 0.51, 0.001, 0.001)
+    assert [(e.what, e.entered) for e in ev] == [("hold", False), ("stop", True)]
+    assert lad.bits == STOP
+    ev = lad.update(0.7, 0.001, 0.001, 0.001)  # fresh state: back to the feedback law
+    assert [(e.what, e.entered) for e in ev] == [("stop", False)] and lad.commanding
+    assert "fail-safe stop cleared" in ev[0].line()
+
+
+def test_stale_reference_and_tilt_set_point_hold_independently():
+    lad = Ladder(LIM)
+    lad.update(0.0, 0.0, 0.0, 0.0)
+    ev = lad.update(1.0, 0.001, 0.2, 0.001)
+    assert [e.what for e in ev] == ["reference_hold"] and lad.bits == REFERENCE_HOLD
+    assert lad.commanding  # the feedback law still runs, on a held position
+    ev = lad.update(1.1, 0.001, 0.3, 0.15)
+    assert [e.what for e in ev] == ["tilt_hold"] and lad.bits == REFERENCE_HOLD | TILT_HOLD
+    lad.update(1.2, 0.001, 0.0, 0.0)
+    assert lad.bits == 0 and len(lad.events) == 4
+
+
+def test_the_plants_command_watch_reports_loss_and_recovery_once_each():
+    w = CommandWatch(0.02)
+    assert w.update(0.0, 0.001) is None
+    ev = w.update(0.03, 0.021)
+    assert ev is not None and ev.entered and ev.what == "command_lost"
+    assert w.update(0.04, 0.031) is None  # still lost: no new event
+    ev = w.update(0.05, 0.0005)
+    assert ev is not None and not ev.entered and len(w.events) == 2

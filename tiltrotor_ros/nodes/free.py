@@ -1,0 +1,181 @@
+"""Free-running timing (``timing: free``): who triggers a step when no node waits for another.
+
+In lockstep a node steps when its stamp-matched inputs are in; here each node has loops on the
+steady clock (``graph.loop.LoopClock``: ``next += period``, missed cycles skipped and counted)
+and callbacks that only keep the newest value of each input. ``FreeRunner`` runs the loops of
+the nodes it hosts (one in a process of its own, all of them in the container) on their shared
+executor: it waits on the executor until the earliest deadline, so messages are taken as they
+arrive, lets each node react to what a batch of messages brought (``after_messages``: the
+controller computes once per new odometry), and runs each loop's cycle when it is due. The
+nodes' lockstep paths are untouched: the difference per node is this one place.
+
+Time: stamps come from the host's clock (``host_ns``: ROS time without sim time, the system
+clock every node on the machine shares); loops sleep on the steady clock. The flight's t = 0 is
+announced by the plant (``flight_start``) on the host clock; ``steady_of`` converts it.
+"""
+
+from __future__ import annotations
+
+import bisect
+import contextlib
+import ctypes
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import rclpy
+
+from ..graph.loop import LoopClock
+
+PR_SET_TIMERSLACK = 29
+TIMER_SLACK_NS = 1000  # wake within ~1 us of a deadline, not the kernel's default 50 us
+
+
+def host_ns() -> int:
+    """The host clock [ns]: the time base of a free-running flight's stamps."""
+    return time.time_ns()
+
+
+def steady_of(host_t_ns: int) -> float:
+    """The steady clock's reading [s] at host time ``host_t_ns``."""
+    return time.monotonic() + (host_t_ns - time.time_ns()) / 1e9
+
+
+def tighten_timer_slack() -> None:
+    """Ask Linux for 1 us timer slack (a loop at 1 kHz wakes late by the slack, 50 us by default)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0)
+
+
+@dataclass
+class Loop:
+    """One fixed-rate loop of a node: its clock (None until it starts: a time-only node starts
+    when the flight's t = 0 is known) and what a cycle does (``tick(index)``). With ``drain``,
+    the messages waiting are taken just before each cycle (the plant applies the newest
+    command)."""
+
+    name: str
+    tick: Callable[[int], None]
+    clock: LoopClock | None = None
+    drain: bool = False
+    priority: int = 1  # of loops due at once, the lowest runs first (the plant: 0)
+
+
+class FreeNode(Protocol):
+    loops: list[Loop]
+
+    def after_messages(self) -> None: ...
+
+
+@dataclass
+class FreeRunner:
+    """Runs the loops of ``nodes`` on ``executor`` until ``until()`` (or shutdown): waits on the
+    executor for messages (each callback keeps the newest value) until shortly before the
+    earliest deadline, sleeps into it on the steady clock (with 1 us timer slack), then runs the
+    due loops' cycles, the plant's first; after every wake-up each node's ``after_messages``."""
+
+    executor: Any
+    nodes: list[Any]
+    max_wait_s: float = 0.05
+    margin_s: float = 200e-6  # stop waiting on the executor this long before a deadline
+    wakeups: int = field(default=0)
+
+    def _take(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+        self.wakeups += 1
+        for node in self.nodes:
+            node.after_messages()
+
+    def _next(self) -> tuple[Loop | None, float]:
+        due: Loop | None = None
+        wait = math.inf
+        for node in self.nodes:
+            for loop in node.loops:
+                if loop.clock is None:
+                    continue
+                r = loop.clock.remaining()
+                if (
+                    due is None
+                    or r < wait - 1e-9
+                    or (abs(r - wait) <= 1e-9 and loop.priority < due.priority)
+                ):
+                    due, wait = loop, r
+        return due, wait
+
+    def run(self, until: Callable[[], bool]) -> None:
+        tighten_timer_slack()
+        while rclpy.ok() and not until():
+            due, wait = self._next()
+            if due is None or wait > self.margin_s:
+                self._take(min(self.max_wait_s, wait - self.margin_s) if due else self.max_wait_s)
+                continue
+            if wait > 0:
+                time.sleep(wait)
+            # every loop due now, by priority (the plant first), each once
+            ready = sorted((lp for n in self.nodes for lp in n.loops
+                            if lp.clock is not None and lp.clock.remaining() <= 0),
+                           key=lambda lp: lp.priority)  # fmt: skip
+            for loop in ready:
+                clock = loop.clock
+                if clock is None or clock.remaining() > 0:
+                    continue
+                index = clock.begin()  # the cycle begins: its lateness is measured here
+                if loop.drain:
+                    self._take(0.0)
+                loop.tick(index)
+                clock.end()
+
+
+class Held:
+    """The newest ``keep`` values of one input by stamp, for a zero-order hold: ``at(t)`` is the
+    newest stamped at or before t (else the oldest, newer than wanted; None when empty)."""
+
+    def __init__(self, keep: int = 64) -> None:
+        self.keep = keep
+        self.stamps: list[int] = []
+        self.values: list[Any] = []
+
+    def put(self, stamp: int, value: Any) -> bool:
+        """Add a value (a stamp held already is ignored); False when it was."""
+        st = self.stamps
+        if st and stamp <= st[-1]:
+            i = bisect.bisect_left(st, stamp)
+            if i < len(st) and st[i] == stamp:
+                return False
+            st.insert(i, stamp)
+            self.values.insert(i, value)
+        else:
+            st.append(stamp)
+            self.values.append(value)
+        if len(st) > self.keep:
+            del st[0], self.values[0]
+        return True
+
+    def at(self, t_ns: int) -> tuple[int, Any] | None:
+        st = self.stamps
+        if not st:
+            return None
+        i = bisect.bisect_right(st, t_ns) - 1
+        i = max(i, 0)
+        return st[i], self.values[i]
+
+    def before(self, t_ns: int) -> tuple[int, Any] | None:
+        """The newest stamped strictly before ``t_ns`` (None when there is none)."""
+        i = bisect.bisect_left(self.stamps, t_ns) - 1
+        return (self.stamps[i], self.values[i]) if i >= 0 else None
+
+    def newest(self) -> tuple[int, Any] | None:
+        return (self.stamps[-1], self.values[-1]) if self.stamps else None
+
+    def clear(self) -> None:
+        self.stamps.clear()
+        self.values.clear()
+
+    def __len__(self) -> int:
+        return len(self.stamps)
+
+
+def seconds(ns: float) -> float:
+    return ns / 1e9 if math.isfinite(ns) else math.inf
