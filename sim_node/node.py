@@ -49,7 +49,7 @@ from tiltrotor_ros.nodes.common import (
     run_node,
     wait_acked,
 )
-from tiltrotor_ros.nodes.free import FreeRunner
+from tiltrotor_ros.nodes.free import FreeRunner, warn_shared_memory
 
 from .free_plant import FreePlant
 
@@ -134,6 +134,7 @@ class SimNode(Node):
         if self.options.real_time_factor > 0:
             raise NodeFailure("real_time_factor paces a lockstep flight; a free-running flight "
                               "runs on the wall clock already (timing: free)", EXIT_BAD_INPUT)  # fmt: skip
+        warn_shared_memory(self)
         names = [C.FLIGHT_START, C.ODOM, C.ROTOR_STATE, C.PLANT_STATUS]
         if self.markers_every:
             names.append(C.VEHICLE_MARKERS)

@@ -73,6 +73,25 @@ def publish_times(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     }
 
 
+def recorded_timing(path: str | Path) -> str:
+    """The timing mode a bag was flown in (its run record; ``lockstep`` when it says none or
+    cannot be read: then the lockstep reader reports what is wrong)."""
+    import json
+
+    from mcap.reader import make_reader
+
+    try:
+        with open(mcap_file(path), "rb") as f:
+            for m in make_reader(f).iter_metadata():
+                if m.name == "tiltrotor":
+                    return str(
+                        json.loads(m.metadata.get("run_config", "{}")).get("timing", "lockstep")
+                    )
+    except Exception:
+        pass
+    return "lockstep"
+
+
 def _grid_missing(stamps: np.ndarray, period_ns: int, t0: int, end_ns: int) -> int:
     """Stamps of the grid t0 + k period in [first, last] of the flight that never arrived."""
     on = stamps[(stamps - t0) % period_ns == 0]
@@ -162,7 +181,11 @@ def evaluate_free(
         "skipped": [s.as_dict() for s in tables.skipped],
     }
     out.update(_plant(tables, t0, dt_ns))
-    out["failsafe_episodes"] = _failsafes(tables, t0)
+    episodes = _failsafes(tables, t0)
+    # after the flight's last cycle the plant is gone: the controller holds, then stops, as it
+    # should; those are not the flight's
+    out["failsafe_episodes"] = [e for e in episodes if e["from_s"] < cfg.duration_s]
+    out["after_flight_episodes"] = [e for e in episodes if e["from_s"] >= cfg.duration_s]
     return out
 
 
@@ -174,15 +197,15 @@ def _plant(tables: BagTables, t0: int, dt_ns: int) -> dict[str, Any]:
     if C.PLANT_STATUS not in tables:
         return {"end_to_end": None, "plant": None}
     ps = tables[C.PLANT_STATUS]
-    age = ps["command_age"]
-    lat = ps["command_latency"]
+    age = ps["command_age_s"]
+    lat = ps["command_latency_s"]
     # each command once: the first cycle that applied it (its age is the smallest there)
     applied = np.isfinite(lat)
     stamp = (ps.stamp_ns - np.round(age * 1e9).astype(np.int64))[applied]
     _, first = np.unique(stamp, return_index=True)
     e2e = lat[applied][first]
     stale = age >= dt_ns / 1e9 - 1e-12
-    lateness = ps["lateness"]
+    lateness = ps["lateness_s"]
     return {
         "end_to_end": {**_q(e2e), "what": E2E_WHAT},
         "plant": {

@@ -45,6 +45,8 @@ STATUS_UNITS = {
     "det": "", "det_normalized": "", "status_bits": "", "singular": "",
     "phi_ref": "rad", "theta_ref": "rad", "psi_ref": "rad", "z_ref": "m",
     "lateral_force_x": "N", "lateral_force_y": "N", "accel_cmd_x": "m/s^2", "accel_cmd_y": "m/s^2",
+    # plant_status (contract.PLANT_STATUS_FIELDS, free-running flights)
+    "lateness": "s", "command_age": "s", "command_latency": "s", "tilt_age": "s",
 }  # fmt: skip
 _SUFFIX = {"": "", "m": "_m", "rad": "_rad", "m/s": "_m_s", "rad/s": "_rad_s", "m/s^2": "_m_s2",
            "rad/s^2": "_rad_s2", "m/s^3": "_m_s3", "rad/s^3": "_rad_s3", "N": "_n", "s": "_s",

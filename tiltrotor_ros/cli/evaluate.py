@@ -93,6 +93,10 @@ def _run_one(args: argparse.Namespace) -> int:
 
     plot_dir = output_dir(args.plot, "--plot") if args.plot is not None else None
     show = wanted(json_output=args.json)
+    from ..bag.free_eval import recorded_timing
+
+    if recorded_timing(args.bag) == "free":
+        return _run_free(args, plot_dir)
     try:
         size = mcap_file(args.bag).stat().st_size
     except (BagError, OSError):
@@ -155,6 +159,39 @@ def _run_one(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_free(args: argparse.Namespace, plot_dir: Any) -> int:
+    """A free-running flight's bag (``bag.free_eval``): the metric on the reference function,
+    latency per topic and end to end, losses, missed cycles, fail-safe episodes."""
+    from ..bag.free_eval import evaluate_free
+    from ..bag.reader import BagError
+    from ..core.metrics import SUP_START_S
+    from .fly import free_lines
+
+    if plot_dir is not None:
+        raise CliError("--plot: the plots are of lockstep flights (one message per step); "
+                       "`tiltrotor bag export` gives a free-running flight's tables")  # fmt: skip
+    try:
+        s = evaluate_free(args.bag, SUP_START_S if args.sup_start is None else args.sup_start)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    if args.json:
+        print_json(s)
+        return 0
+    sup = s["sup_error_m"]
+    print(f"{s['bag']}: free-running, {s['steps']} odometry samples ({s['sim_time_s']:.3f} s); "
+          f"sup e(t >= {s['sup_start_s']:g} s) = {'n/a' if sup is None else f'{sup:.4f} m'}; "
+          f"status {s['status']}")  # fmt: skip
+    for line in free_lines(s):
+        print(f"  {line}")
+    print(f"  {'topic':18s} {'n':>7s} {'p50 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'late':>6s} "
+          f"{'lost':>6s}")  # fmt: skip
+    for name, row in s["topics"].items():
+        print(f"  {name:18s} {row['n']:7d} {_cell(row['p50_ms'], '8.3f')} "
+              f"{_cell(row['p99_ms'], '8.3f')} {_cell(row['max_ms'], '8.3f')} {row['late']:6d} "
+              f"{row['lost']:6d}")  # fmt: skip
+    return 0
+
+
 # ---- many bags ---------------------------------------------------------------------------------
 
 
@@ -164,9 +201,15 @@ def evaluate_bag(
     """One bag's row (``tiltrotor eval --json``'s object; ``status`` ``error`` with ``error``
     when it cannot be evaluated) and its warnings. Runs in a worker process."""
     from ..bag.evaluate import evaluate
+    from ..bag.free_eval import evaluate_free, recorded_timing
     from ..bag.reader import BagError, read_flight
     from ..core.metrics import SUP_START_S
 
+    if recorded_timing(bag) == "free":
+        try:
+            return evaluate_free(bag, SUP_START_S if sup_start is None else sup_start), []
+        except Exception as exc:
+            return {"bag": bag, "status": "error", "error": f"{type(exc).__name__}: {exc}"}, []
     try:
         flight = read_flight(bag, threads=threads)
         start = sup_start

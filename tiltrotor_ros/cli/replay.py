@@ -19,6 +19,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     ap.add_argument("--domain-id", type=integer, default=None, metavar="N",
                     help="ROS_DOMAIN_ID to publish on, 0-232 (default: a free one, printed)")  # fmt: skip
+    ap.add_argument("--timing", choices=("lockstep", "free"), default="lockstep",
+                    help="free: a live source for free-running nodes (the free-mode QoS, stamps "
+                    "moved onto the host clock, no /clock; default lockstep: as recorded)")  # fmt: skip
+    ap.add_argument("--topics", default=None, metavar="T1,T2",
+                    help="publish only these contract topics (e.g. odom,reference,tilt_setpoint,"
+                    "rotor_state: what a free-running controller reads)")  # fmt: skip
     ap.add_argument("--check", action="store_true",
                     help="no ROS: recompute the commands from the recorded inputs and compare")  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
@@ -60,17 +66,29 @@ def run(args: argparse.Namespace) -> int:
     from ..nodes.player import play
     from ..orchestrate.domains import DomainLease
 
+    topics = None
+    if args.topics is not None:
+        from msgs_schema.contract import FREE_TOPIC_BY_NAME, TOPIC_BY_NAME
+
+        topics = tuple(t.strip() for t in args.topics.split(",") if t.strip())
+        unknown = [t for t in topics if t not in TOPIC_BY_NAME and t not in FREE_TOPIC_BY_NAME]
+        if unknown or not topics:
+            raise CliError(f"--topics: unknown contract topic(s) {', '.join(unknown) or '(none)'}")
+    offsets: list[int] = []
+
     try:
         with DomainLease(args.domain_id) as lease:
             print(
                 f"replaying {args.bag} at {args.rate:g}x on ROS_DOMAIN_ID={lease.id} (localhost only)",
                 file=sys.stderr,
             )
-            n = play(args.bag, args.rate, lease.id)
+            n = play(args.bag, args.rate, lease.id, timing=args.timing, topics=topics,
+                     started=offsets.append)  # fmt: skip
     except (BagError, RuntimeError) as exc:
         raise CliError(str(exc)) from None
     if args.json:
-        print_json({"bag": args.bag, "published": n})
+        print_json({"bag": args.bag, "published": n, "timing": args.timing,
+                    "stamp_offset_ns": offsets[0] if offsets else 0})  # fmt: skip
     else:
         print(f"published {n} messages")
     return 0

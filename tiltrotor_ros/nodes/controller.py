@@ -32,7 +32,7 @@ from .common import (
     run_node,
     wait_acked,
 )
-from .free import FreeRunner
+from .free import FreeRunner, warn_shared_memory
 from .free_controller import FreeController
 
 MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is at most 50 ahead)
@@ -75,6 +75,7 @@ class Controller(Node):
 
     def _free_endpoints(self, cfg: RunConfig, options: Any) -> None:
         """Free-running timing (``free_controller``): newest inputs, fail-safes, rotor_state."""
+        warn_shared_memory(self)
         self.pub_cmd = contract_publisher(self, C.ROTOR_CMD, "free")
         self.pub_status = contract_publisher(self, C.CONTROLLER_STATUS, "free")
         self.gate = PublicationGate(self, {C.ROTOR_CMD: self.pub_cmd,

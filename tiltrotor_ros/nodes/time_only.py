@@ -27,7 +27,7 @@ from .common import (
     run_node,
     wait_acked,
 )
-from .free import FreeRunner, Loop, steady_of
+from .free import FreeRunner, Loop, steady_of, warn_shared_memory
 
 
 class TimeOnlyNode(Node):
@@ -57,6 +57,7 @@ class TimeOnlyNode(Node):
         self.gate = PublicationGate(self, {self.TOPIC: self.pub}, options.startup, self.timing)
         self.loops: list[Loop] = []
         if self.timing == "free":
+            warn_shared_memory(self)
             self.period_ns = round(1e9 / self.rate_hz(cfg))
             self.lead_ns = round(cfg.free.set_point_lead_s * 1e9)
             self.end_ns = int(p["steps"]) * cfg.dt_ns  # 0: until the plant is gone

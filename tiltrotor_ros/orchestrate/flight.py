@@ -98,8 +98,10 @@ class FlightResult:
         }
 
 
-def child_env(domain_id: int) -> dict[str, str]:
+def child_env(domain_id: int, timing: str = "lockstep") -> dict[str, str]:
     env = dict(os.environ)
+    if timing == "free":  # no shared memory: a stopped peer must not stall a free-running loop
+        env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)
@@ -266,7 +268,7 @@ def fly(
             sim["pacing"] = rep.get("pacing")
             sim["plant_timing"] = rep.get("timing")
 
-    env = child_env(lease.id)
+    env = child_env(lease.id, cfg.timing)
     if executor is not None:
         env["TILTROTOR_EXECUTOR"] = executor
     failure = ""

@@ -1,0 +1,321 @@
+"""Free-running timing (``timing: free``) with real processes: a flight on the wall clock, the
+fail-safes against their declared limits, and the controller answering a live source it did not
+make (a recorded flight replayed).
+
+The fault tests assert what the nodes measured (stamps and their own clocks in the bag) against
+the limits they were given, never a wall-clock budget of the test's own: a slow host makes the
+flight worse, not the check wrong. Their limits are set wider than the defaults so that a host
+too slow for a 1 kHz loop (this one in a slow hour) does not trip a fail-safe the test did not
+cause; each test states its own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from tiltrotor_ros.bag.free_eval import evaluate_free
+from tiltrotor_ros.bag.reader import read_flight
+from tiltrotor_ros.bag.replay import bag_run_config
+from tiltrotor_ros.bag.tables import read
+from tiltrotor_ros.config import RunConfig, config_record
+from tiltrotor_ros.config.timing import FreeTiming
+from tiltrotor_ros.graph.failsafe import COMMAND_LOST, HOLD, REFERENCE_HOLD, STOP
+from tiltrotor_ros.graph.parameters import from_run_config
+from tiltrotor_ros.nodes.common import contract_subscription
+from tiltrotor_ros.orchestrate import fly
+
+pytestmark = pytest.mark.graph
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLE = ROOT / "bags" / "sample_trot_line_3s"
+FLIGHT = ["gait_scheduler", "reference_generator", "controller", "recorder"]
+# Wide enough for a host that misses cycles now and then (see the module docstring).
+LIMITS = FreeTiming(state_timeout_s=0.15, state_lost_s=0.6, reference_timeout_s=0.3,
+                    tilt_timeout_s=0.3, command_timeout_s=0.15)  # fmt: skip
+
+
+@pytest.fixture(autouse=True)
+def _udp_only(monkeypatch):
+    """As fly runs free-running nodes: no shared memory (nodes/free.py, TRANSPORTS_ENV)."""
+    monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+
+
+def _cfg(duration: float, **free) -> RunConfig:
+    return RunConfig(gait="walk", reference="line", duration_s=duration, sup_start_s=0.0,
+                     timing="free", free=dataclasses.replace(LIMITS, **free))  # fmt: skip
+
+
+def _start_graph(start_node, cfg: RunConfig, bag: Path) -> dict:
+    """The five nodes as `ros2 run` starts them, told who flies; the recorder first."""
+    params = from_run_config(cfg, bag=str(bag), peers=FLIGHT)
+    params["recorder"]["run_config"] = json.dumps(config_record(cfg, engine="ros"))
+    params["recorder"]["plant_gone_s"] = 1.0
+    procs = {}
+    for name in ("recorder", "controller", "gait_scheduler", "reference_generator", "sim_node"):
+        procs[name] = start_node(name, **params[name])
+    return procs
+
+
+def _after_flight(procs: dict, timeout: float = 180.0) -> None:
+    """Wait for the plant to end and the recorder to finalize; stop the others."""
+    procs["sim_node"].wait(timeout=timeout)
+    assert procs["recorder"].wait(timeout=timeout) == 0, procs["recorder"].stderr.read()[-2000:]
+    for n in ("controller", "gait_scheduler", "reference_generator"):
+        if procs[n].poll() is None:
+            procs[n].send_signal(signal.SIGINT)
+            procs[n].wait(timeout=60)
+
+
+def _at_flight_time(peer, t_s: float, timeout: float = 180.0) -> int:
+    """Block until the flight's own clock reads ``t_s`` (its t = 0 from the plant's latched
+    flight_start, the host clock after it): faults are injected at a flight time, not after a
+    wall-clock budget. Returns t0 [ns]."""
+    t0: list[int] = []
+    contract_subscription(peer.node, C.FLIGHT_START, lambda d: t0.append(M.stamp_of(d)), "free")
+    assert peer.spin_until(lambda: bool(t0), timeout), "no flight_start"
+    while time.time_ns() < t0[0] + int(t_s * 1e9):
+        peer.executor.spin_once(timeout_sec=0.01)
+    return t0[0]
+
+
+def _rows(bag: Path, topic: str):
+    t = read(bag)[topic]
+    return t
+
+
+def test_a_free_flight_records_what_arrived_with_latency_losses_and_no_fail_safe(tmp_path):
+    cfg = _cfg(3.0)  # (the default limits' figures are bench/deploy.py's, on a quiet host)
+    r = fly(cfg, tmp_path / "bag", layout="container")
+    assert r.status == "ok", r.message
+    ev = r.evaluation
+    assert ev["timing"] == "free" and ev["steps"] > 0.5 * cfg.steps
+    assert ev["sup_error_m"] is not None and math.isfinite(ev["sup_error_m"])
+    tables = read(tmp_path / "bag")
+    # one flight_start, its t0 before every odometry stamp; no /clock in a free flight
+    (t0,) = tables[C.FLIGHT_START].stamp_ns
+    assert t0 == ev["t0_ns"] and (tables[C.ODOM].stamp_ns >= t0).all()
+    assert "clock" not in tables
+    # log time is reception (after the sender sent it), the stamp is the sender's
+    odom = tables[C.ODOM]
+    assert (odom.log_time_ns >= odom.stamp_ns).all()
+    assert set(ev["topics"]) >= {"odom", "rotor_cmd", "tilt_setpoint", "reference", "plant_status"}
+    for row in ev["topics"].values():
+        assert row["p50_ms"] is None or row["p50_ms"] >= 0
+    e2e = ev["end_to_end"]
+    assert e2e["n"] > 0 and 0 < e2e["p50_ms"] <= e2e["p99_ms"] <= e2e["max_ms"]
+    # (the plant's first cycle publishes odom(t0) only; every later one a plant_status row)
+    assert (
+        r.plant_timing is not None and r.plant_timing["loop"]["cycles"] == ev["plant"]["cycles"] + 1
+    )
+    # nothing tripped within the flight (a slow host may miss cycles; it does not lose state)
+    assert not [e for e in ev["failsafe_episodes"] if e["from_s"] < cfg.duration_s], ev
+
+
+def test_the_controller_killed_mid_flight_the_plant_reports_command_lost_within_its_limit(
+    tmp_path, start_node, peer
+):
+    cfg = _cfg(3.0)
+    bag = tmp_path / "bag"
+    procs = _start_graph(start_node, cfg, bag)
+    _at_flight_time(peer, 1.0)
+    procs["controller"].kill()
+    _after_flight(procs)
+    ps = _rows(bag, C.PLANT_STATUS)
+    cmd = _rows(bag, C.ROTOR_CMD)
+    last_cmd = int(cmd.stamp_ns.max())
+    bits = ps["status_bits"].astype(np.int64)
+    lost = np.flatnonzero(bits & COMMAND_LOST)
+    assert len(lost), "the plant never said the command was lost: " + procs["sim_node"].stderr.read().decode()[-3000:]
+    first = lost[0]
+    # declared: no new command for command_timeout_s -> lost; measured by the plant on stamps
+    age_at_first = ps["command_age_s"][first]
+    assert (
+        cfg.free.command_timeout_s
+        < age_at_first
+        <= cfg.free.command_timeout_s + 0.01 * (1 + ps["steps"][first])
+    )
+    assert ps.stamp_ns[first] > last_cmd
+    assert (bits[first:] & COMMAND_LOST).all()  # and it stays lost: no controller came back
+    assert procs["sim_node"].returncode == 0  # the physics kept running: the world does not stop
+
+
+def test_the_plant_killed_the_controller_holds_then_stops_within_its_limits(
+    tmp_path, start_node, peer
+):
+    cfg = _cfg(4.0)
+    bag = tmp_path / "bag"
+    procs = _start_graph(start_node, cfg, bag)
+    _at_flight_time(peer, 1.0)
+    procs["sim_node"].kill()
+    _after_flight(procs)
+    odom = _rows(bag, C.ODOM)
+    last_odom = int(odom.stamp_ns.max())
+    st = _rows(bag, C.CONTROLLER_STATUS)
+    bits = st["status_bits"].astype(np.int64)
+    period = cfg.free.state_timeout_s / 4  # the controller's watchdog
+    slack = 2 * period + 0.05  # the watchdog's period, and a late wake-up on a busy host
+    hold = np.flatnonzero(bits & HOLD)
+    stop = np.flatnonzero(bits & STOP)
+    assert len(hold) and len(stop), "the controller did not fail safe"
+    # the fail-safe commands are stamped with the controller's clock when it sent them
+    t_hold = (st.stamp_ns[hold[0]] - last_odom) / 1e9
+    t_stop = (st.stamp_ns[stop[0]] - last_odom) / 1e9
+    assert cfg.free.state_timeout_s < t_hold <= cfg.free.state_timeout_s + slack
+    assert cfg.free.state_lost_s < t_stop <= cfg.free.state_lost_s + slack
+    # ... and what it commanded: hover speeds while holding, the minimum speed once stopped
+    c = _rows(bag, C.ROTOR_CMD)
+    on_hold = c.stamp_ns[(c.stamp_ns > st.stamp_ns[hold[0]]) & (c.stamp_ns < st.stamp_ns[stop[0]])]
+    assert len(on_hold)
+    speeds = np.abs(np.stack([c[f"omega_cmd_{i}_rad_s"] for i in range(1, 5)], axis=1))
+    after_stop = speeds[c.stamp_ns > st.stamp_ns[stop[0]]]
+    assert len(after_stop) and np.allclose(after_stop, cfg.controller.omega_min)
+    held = speeds[np.isin(c.stamp_ns, on_hold)]
+    # a level hover of the tilts it had: the thrust sum K_f sum(w^2) carries the weight
+    # (m g <= ... <= m g / cos(the largest tilt, about 15 deg), and a margin)
+    p = cfg.vehicle
+    thrust = p.kf * np.sum(held**2, axis=1)
+    mg = p.mass_kg * p.gravity
+    assert np.all((thrust > 0.99 * mg) & (thrust < 1.1 * mg)), thrust / mg
+
+
+def test_the_reference_generator_stopped_the_controller_holds_the_position(
+    tmp_path, start_node, peer
+):
+    cfg = _cfg(4.0)
+    bag = tmp_path / "bag"
+    procs = _start_graph(start_node, cfg, bag)
+    _at_flight_time(peer, 1.0)
+    os.kill(procs["reference_generator"].pid, signal.SIGSTOP)
+    time.sleep(1.0)
+    os.kill(procs["reference_generator"].pid, signal.SIGCONT)
+    _after_flight(procs)
+    st = _rows(bag, C.CONTROLLER_STATUS)
+    t0 = int(_rows(bag, C.FLIGHT_START).stamp_ns[0])
+    t_end = t0 + int(cfg.duration_s * 1e9)  # after the flight the controller holds: no plant
+    bits = st["status_bits"].astype(np.int64)
+    ref = _rows(bag, C.REFERENCE)
+    held = np.flatnonzero(((bits & REFERENCE_HOLD) != 0) & (st.log_time_ns < t_end))
+    assert len(held), "no position hold"
+    # engaged once the newest reference was older than the limit (ages on the controller's clock)
+    gap = np.diff(np.sort(ref.stamp_ns))
+    assert gap.max() / 1e9 > cfg.free.reference_timeout_s  # the stop shows in the recording
+    first, last = st.log_time_ns[held[0]], st.log_time_ns[held[-1]]
+    # the controller judged the age on its clock when it computed (the row's stamp is the
+    # odometry's it answered); the recorder received the row after that, so on its log time:
+    before = ref.stamp_ns[ref.stamp_ns <= first].max()
+    period = cfg.free.state_timeout_s / 4
+    assert cfg.free.reference_timeout_s < (first - before) / 1e9
+    assert (first - before) / 1e9 <= cfg.free.reference_timeout_s + 2 * period + 0.05
+    # and it recovered within the flight: later commands without the bit
+    assert first < last
+    after = (st.log_time_ns > last) & (st.log_time_ns < t_end)
+    assert after.any() and not (bits[after] & REFERENCE_HOLD).any()
+    assert procs["sim_node"].returncode == 0
+
+
+def test_the_controller_paused_50_ms_is_counted_and_the_flight_continues(
+    tmp_path, start_node, peer
+):
+    cfg = _cfg(4.0, command_timeout_s=0.02)
+    bag = tmp_path / "bag"
+    procs = _start_graph(start_node, cfg, bag)
+    _at_flight_time(peer, 1.5)
+    os.kill(procs["controller"].pid, signal.SIGSTOP)
+    time.sleep(0.05)
+    os.kill(procs["controller"].pid, signal.SIGCONT)
+    _after_flight(procs)
+    assert procs["sim_node"].returncode == 0
+    ev = evaluate_free(bag, 0.0)
+    ps = _rows(bag, C.PLANT_STATUS)
+    t = (ps.stamp_ns - ev["t0_ns"]) / 1e9
+    age = ps["command_age_s"]
+    # the pause shows in the plant's own account: it applied a command about 50 ms old ...
+    assert 0.04 <= age.max() <= 0.5, age.max()
+    lost = (ps["status_bits"].astype(np.int64) & COMMAND_LOST) != 0
+    assert lost.any()  # longer than its 20 ms command timeout: reported, and it flew on
+    # ... and the commands came back as fresh as before the pause
+    before = np.median(age[(t > 0.5) & (t < 1.4)])
+    after = np.median(age[t > cfg.duration_s - 1.0])
+    assert after <= before + 0.002, (before, after)
+    pause = int(np.argmax(age))  # the oldest command applied: the pause
+    assert lost[pause] and not lost[pause:].all()  # the loss it caused was over again
+    assert ev["status"] == "ok" and ev["final_error_m"] is not None and ev["final_error_m"] < 5.0
+
+
+def test_odometry_at_10_percent_loss_trips_no_fail_safe_and_the_loss_is_reported(tmp_path):
+    cfg = _cfg(3.0, odom_loss=0.1, odom_loss_seed=3)
+    r = fly(cfg, tmp_path / "bag", layout="container")
+    assert r.status == "ok", r.message
+    ev = r.evaluation
+    assert not [e for e in ev["failsafe_episodes"] if e["from_s"] < cfg.duration_s], ev
+    assert (
+        0.07
+        < r.plant_timing["odom_dropped"]
+        / (r.plant_timing["odom_dropped"] + r.plant_timing["odom_published"])
+        < 0.13
+    )
+    assert ev["topics"]["odom"]["missing"] >= r.plant_timing["odom_dropped"]
+
+
+def test_the_free_controller_fed_a_replayed_flight_answers_with_the_recorded_commands(
+    domain, start_node, peer
+):
+    """`tiltrotor replay BAG --timing free` as a live source: the recorded odometry, references,
+    tilt set points and rotor states at wall-clock speed, stamps moved onto the host clock. The
+    free-running controller answers each odometry with the command the lockstep controller
+    recorded for that step. Tolerance 1e-6 rad/s: its rotor speeds are rebuilt from rotor_state
+    (velocity + effort * dt, a rounding of the previous command) where the lockstep controller
+    held the command itself, which moves a command by ~1e-12 rad/s; a step whose inputs arrived
+    after its odometry (the controller then holds the previous set point, by design) differs by
+    far more: at least 95 % of the answered steps must match (99-100 % seen on a quiet host).
+    A controller that falls behind answers the newest odometry of each batch, not every one (the
+    free-running rule), so on a slow host it answers fewer than all: at least a tenth here."""
+    from tiltrotor_ros.nodes.player import play
+
+    cfg = dataclasses.replace(bag_run_config(read_flight(SAMPLE)), timing="free",
+                              free=dataclasses.replace(FreeTiming(), state_timeout_s=0.2,
+                                                       state_lost_s=0.6))  # fmt: skip
+    params = from_run_config(cfg, peers=[])["controller"]
+    start_node("controller", **params)
+    got: dict[int, tuple[float, ...]] = {}
+    contract_subscription(
+        peer.node, C.ROTOR_CMD, lambda d: got.__setitem__(M.stamp_of(d), M.decode_rotor_cmd(d)[1]),
+        "free", depth=C.RECORDER_FREE_DEPTH,
+    )  # fmt: skip
+    assert peer.spin_until(lambda: peer.node.count_publishers(C.ROTOR_CMD) >= 1)
+    offsets: list[int] = []
+    spinning = threading.Event()
+
+    def spin() -> None:
+        while not spinning.is_set():
+            peer.executor.spin_once(timeout_sec=0.01)
+
+    th = threading.Thread(target=spin, daemon=True)
+    th.start()
+    try:
+        play(SAMPLE, 1.0, domain, timing="free", started=offsets.append,
+             topics=(C.ODOM, C.REFERENCE, C.TILT_SETPOINT, C.ROTOR_STATE))  # fmt: skip
+        time.sleep(0.5)
+    finally:
+        spinning.set()
+        th.join()
+    recorded = read_flight(SAMPLE)
+    stamps = np.round(recorded.t * 1e9).astype(np.int64) + offsets[0]
+    diffs = []
+    for k, s in enumerate(stamps.tolist()):
+        if s in got:
+            diffs.append(float(np.max(np.abs(np.array(got[s]) - recorded.rotor_cmd[k]))))
+    assert len(diffs) >= 0.1 * len(stamps), f"{len(diffs)} of {len(stamps)} steps answered"
+    diffs_a = np.array(diffs)
+    assert np.mean(diffs_a <= 1e-6) >= 0.95, np.sort(diffs_a)[-20:]
