@@ -84,8 +84,8 @@
     timing: "lockstep"
     # free timing: the gait scheduler's loop rate [Hz] (this project)
     gait_rate_hz: 1000.0
-    # free timing: the gait scheduler and the reference generator publish each value this long before its stamp (consumers take the newest value stamped at or before the time they need) [s] (this project)
-    set_point_lead_s: 0.0005
+    # free timing: the gait scheduler and the reference generator publish each value up to this long before its stamp, waking every half of it (consumers take the newest value stamped at or before the time they need) [s] (this project)
+    set_point_lead_s: 0.01
 /tiltrotor/reference_generator:
   ros__parameters:
     use_sim_time: false
@@ -109,8 +109,8 @@
     timing: "lockstep"
     # free timing: the reference generator's loop rate [Hz] (this project)
     reference_rate_hz: 1000.0
-    # free timing: the gait scheduler and the reference generator publish each value this long before its stamp (consumers take the newest value stamped at or before the time they need) [s] (this project)
-    set_point_lead_s: 0.0005
+    # free timing: the gait scheduler and the reference generator publish each value up to this long before its stamp, waking every half of it (consumers take the newest value stamped at or before the time they need) [s] (this project)
+    set_point_lead_s: 0.01
 /tiltrotor/controller:
   ros__parameters:
     use_sim_time: false

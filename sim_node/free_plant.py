@@ -45,10 +45,11 @@ from tiltrotor_ros.graph.failsafe import (
     TILT_STALE,
     CommandWatch,
 )
+from tiltrotor_ros.graph.latest import Held
 from tiltrotor_ros.graph.loop import Histogram, LoopClock
 from tiltrotor_ros.graph.markers import vehicle_markers
 from tiltrotor_ros.nodes.common import EXIT_BAD_INPUT, NodeFailure
-from tiltrotor_ros.nodes.free import Held, Loop, host_ns, steady_of
+from tiltrotor_ros.nodes.free import Loop, host_ns, steady_of
 
 KEEP = 64  # set points held (newest first): 64 ms at 1 kHz
 

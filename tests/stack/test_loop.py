@@ -20,7 +20,7 @@ from tiltrotor_ros.graph.failsafe import (
     FailsafeLimits,
     Ladder,
 )
-from tiltrotor_ros.graph.latest import Latest
+from tiltrotor_ros.graph.latest import Held
 from tiltrotor_ros.graph.loop import Histogram, LoopClock, RunningStats
 
 
@@ -114,14 +114,20 @@ def test_histogram_quantiles_are_within_a_bin_and_count_what_lies_above():
     assert Histogram(1.0, 3).quantile(0.5) is None
 
 
-def test_the_latest_value_is_kept_an_older_one_dropped_and_ages_are_from_stamps():
-    inp = Latest("odom")
-    assert inp.age_s(5) == math.inf
-    assert inp.put("a", 1_000_000, 1_100_000)
-    assert not inp.put("old", 500_000, 1_200_000)  # reordered: dropped
-    assert inp.reordered == 1 and inp.value == "a"
-    assert inp.age_s(3_000_000) == pytest.approx(2e-3)
-    assert inp.fresh and inp.take() == "a" and not inp.fresh
+def test_held_values_are_kept_by_stamp_for_a_zero_order_hold():
+    h = Held(keep=4)
+    assert h.at(5) is None and h.newest() is None and h.before(5) is None
+    for stamp in (10, 30, 20):  # reordered on the way: kept in stamp order
+        assert h.put(stamp, f"v{stamp}")
+    assert not h.put(20, "again")  # a stamp held already
+    assert h.at(25) == (20, "v20") and h.at(30) == (30, "v30") and h.at(99) == (30, "v30")
+    assert h.at(5) == (10, "v10")  # older than all: the oldest (newer than wanted)
+    assert h.before(30) == (20, "v20") and h.before(10) is None
+    for stamp in (40, 50, 60):
+        h.put(stamp, stamp)
+    assert len(h) == 4 and h.stamps == [30, 40, 50, 60]  # the newest four
+    h.clear()
+    assert len(h) == 0
 
 
 LIM = FailsafeLimits(state_timeout_s=0.02, state_lost_s=0.5, reference_timeout_s=0.1,

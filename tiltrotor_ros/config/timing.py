@@ -30,11 +30,11 @@ class FreeTiming:
                                    gt=0.0, le=10_000.0, source="project")  # fmt: skip
     reference_rate_hz: float = declared(1000.0, "free timing: the reference generator's loop rate",
                                         unit="Hz", gt=0.0, le=10_000.0, source="project")  # fmt: skip
-    set_point_lead_s: float = declared(0.0005, "free timing: the gait scheduler and the reference "
-                                       "generator publish each value this long before its stamp "
-                                       "(consumers take the newest value stamped at or before the "
-                                       "time they need)", unit="s", ge=0.0, le=1.0,
-                                       source="project")  # fmt: skip
+    set_point_lead_s: float = declared(0.01, "free timing: the gait scheduler and the reference "
+                                       "generator publish each value up to this long before its "
+                                       "stamp, waking every half of it (consumers take the newest "
+                                       "value stamped at or before the time they need)", unit="s",
+                                       ge=0.0, le=1.0, source="project")  # fmt: skip
     start_lead_s: float = declared(0.3, "free timing: the plant announces the flight's t = 0 this "
                                    "long ahead, so every node's loop is running by then", unit="s",
                                    gt=0.0, le=60.0, source="project")  # fmt: skip

@@ -16,7 +16,6 @@ announced by the plant (``flight_start``) on the host clock; ``steady_of`` conve
 
 from __future__ import annotations
 
-import bisect
 import contextlib
 import ctypes
 import math
@@ -92,19 +91,22 @@ class FreeNode(Protocol):
 @dataclass
 class FreeRunner:
     """Runs the loops of ``nodes`` on ``executor`` until ``until()`` (or shutdown): waits on the
-    executor for messages (each callback keeps the newest value) until shortly before the
-    earliest deadline, sleeps into it on the steady clock (with 1 us timer slack), then runs the
-    due loops' cycles, the plant's first; after every wake-up each node's ``after_messages``."""
+    executor for messages (each callback keeps the newest value) until the earliest deadline
+    (with 1 us timer slack), then runs the due loops' cycles, the plant's first (a loop with
+    ``drain`` takes what arrived since the last wake-up first); after every wake-up each node's
+    ``after_messages``."""
 
     executor: Any
     nodes: list[Any]
     max_wait_s: float = 0.05
-    margin_s: float = 200e-6  # stop waiting on the executor this long before a deadline
+    drain_after_s: float = 50e-6  # a drain before a cycle unless messages were taken this recently
     wakeups: int = field(default=0)
+    _taken: float = field(default=-math.inf)
 
     def _take(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
         self.wakeups += 1
+        self._taken = time.monotonic()
         for node in self.nodes:
             node.after_messages()
 
@@ -116,23 +118,22 @@ class FreeRunner:
                 if loop.clock is None:
                     continue
                 r = loop.clock.remaining()
-                if (
-                    due is None
-                    or r < wait - 1e-9
-                    or (abs(r - wait) <= 1e-9 and loop.priority < due.priority)
+                if due is None or r < wait - 1e-9 or (
+                    abs(r - wait) <= 1e-9 and loop.priority < due.priority
                 ):
                     due, wait = loop, r
         return due, wait
 
     def run(self, until: Callable[[], bool]) -> None:
         tighten_timer_slack()
+        self._taken = -math.inf
         while rclpy.ok() and not until():
             due, wait = self._next()
-            if due is None or wait > self.margin_s:
-                self._take(min(self.max_wait_s, wait - self.margin_s) if due else self.max_wait_s)
+            if due is None or wait > 0:
+                # each wake-up costs a wait set (~50-200 us here): wait for messages up to the
+                # deadline itself, not to a margin before it
+                self._take(min(wait, self.max_wait_s) if due else self.max_wait_s)
                 continue
-            if wait > 0:
-                time.sleep(wait)
             # every loop due now, by priority (the plant first), each once
             ready = sorted((lp for n in self.nodes for lp in n.loops
                             if lp.clock is not None and lp.clock.remaining() <= 0),
@@ -142,60 +143,7 @@ class FreeRunner:
                 if clock is None or clock.remaining() > 0:
                     continue
                 index = clock.begin()  # the cycle begins: its lateness is measured here
-                if loop.drain:
-                    self._take(0.0)
+                if loop.drain and time.monotonic() - self._taken > self.drain_after_s:
+                    self._take(0.0)  # what arrived since the last wake-up (the newest command)
                 loop.tick(index)
                 clock.end()
-
-
-class Held:
-    """The newest ``keep`` values of one input by stamp, for a zero-order hold: ``at(t)`` is the
-    newest stamped at or before t (else the oldest, newer than wanted; None when empty)."""
-
-    def __init__(self, keep: int = 64) -> None:
-        self.keep = keep
-        self.stamps: list[int] = []
-        self.values: list[Any] = []
-
-    def put(self, stamp: int, value: Any) -> bool:
-        """Add a value (a stamp held already is ignored); False when it was."""
-        st = self.stamps
-        if st and stamp <= st[-1]:
-            i = bisect.bisect_left(st, stamp)
-            if i < len(st) and st[i] == stamp:
-                return False
-            st.insert(i, stamp)
-            self.values.insert(i, value)
-        else:
-            st.append(stamp)
-            self.values.append(value)
-        if len(st) > self.keep:
-            del st[0], self.values[0]
-        return True
-
-    def at(self, t_ns: int) -> tuple[int, Any] | None:
-        st = self.stamps
-        if not st:
-            return None
-        i = bisect.bisect_right(st, t_ns) - 1
-        i = max(i, 0)
-        return st[i], self.values[i]
-
-    def before(self, t_ns: int) -> tuple[int, Any] | None:
-        """The newest stamped strictly before ``t_ns`` (None when there is none)."""
-        i = bisect.bisect_left(self.stamps, t_ns) - 1
-        return (self.stamps[i], self.values[i]) if i >= 0 else None
-
-    def newest(self) -> tuple[int, Any] | None:
-        return (self.stamps[-1], self.values[-1]) if self.stamps else None
-
-    def clear(self) -> None:
-        self.stamps.clear()
-        self.values.clear()
-
-    def __len__(self) -> int:
-        return len(self.stamps)
-
-
-def seconds(ns: float) -> float:
-    return ns / 1e9 if math.isfinite(ns) else math.inf

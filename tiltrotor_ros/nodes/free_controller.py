@@ -28,8 +28,9 @@ from ..core.params import SPIN
 from ..core.plant import OBS_SIZE
 from ..graph import messages as G
 from ..graph.failsafe import HOLD, REFERENCE_HOLD, STOP, TILT_HOLD, FailsafeLimits, Ladder
+from ..graph.latest import Held
 from ..graph.loop import LoopClock
-from .free import Held, Loop, host_ns
+from .free import Loop, host_ns
 
 KEEP = 64
 

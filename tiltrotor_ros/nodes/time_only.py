@@ -27,7 +27,7 @@ from .common import (
     run_node,
     wait_acked,
 )
-from .free import FreeRunner, Loop, steady_of, warn_shared_memory
+from .free import FreeRunner, Loop, host_ns, steady_of, warn_shared_memory
 
 
 class TimeOnlyNode(Node):
@@ -91,25 +91,37 @@ class TimeOnlyNode(Node):
 
     # -- free-running ---------------------------------------------------------------------
     def on_flight_start(self, data: bytes) -> None:
+        """The flight's t = 0: the loop starts ``lead`` before it. It wakes every lead / 2 (at
+        least every value's period) and publishes every value whose stamp is within ``lead`` of
+        now: each value goes out between lead / 2 and lead before its stamp."""
         t0 = M.decode_flight_start(data)
         if t0 == self.t0_ns:
             return
         self.t0_ns = t0
-        clock = LoopClock(self.period_ns / 1e9, warn=self.get_logger().warning,
+        self.next_k = 0
+        wake_ns = max(self.period_ns, self.lead_ns // 2)
+        clock = LoopClock(wake_ns / 1e9, warn=self.get_logger().warning,
                           name=f"{self.NAME} loop")  # fmt: skip
         clock.start(steady_of(t0 - self.lead_ns))
         self.loops[0].clock = clock
-        self.get_logger().info(f"flight starts at host time {t0} ns: publishing at "
-                               f"{1e9 / self.period_ns:g} Hz")  # fmt: skip
+        self.get_logger().info(f"flight starts at host time {t0} ns: values at "
+                               f"{1e9 / self.period_ns:g} Hz, {self.lead_ns / 1e6:g} ms ahead")  # fmt: skip
 
     def tick(self, index: int) -> None:
         assert self.t0_ns is not None
-        offset = index * self.period_ns
-        if self.end_ns and offset >= self.end_ns:  # past the flight's last step
-            self.loops[0].clock = None
+        horizon = host_ns() + self.lead_ns - self.t0_ns
+        last = horizon // self.period_ns
+        if self.end_ns:
+            last = min(last, (self.end_ns - 1) // self.period_ns)
+        if self.next_k > last:
+            if self.end_ns and self.next_k * self.period_ns >= self.end_ns:
+                self.loops[0].clock = None  # past the flight's last step
             return
         self.gate.wait()  # a flight's first message: only once every reader of it is matched
-        self.pub.publish(self.message(self.t0_ns + offset, offset / 1e9))
+        for k in range(self.next_k, last + 1):
+            offset = k * self.period_ns
+            self.pub.publish(self.message(self.t0_ns + offset, offset / 1e9))
+        self.next_k = last + 1
 
     def after_messages(self) -> None:
         pass
