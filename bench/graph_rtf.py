@@ -14,7 +14,10 @@ puts on the graph (cores / CPU per step: the rate with every core busy all the t
 ceiling. Each process reports its own rusage at exit. ``--layout`` picks the layout: ``process`` (a
 process per node), ``container`` (the five nodes in one process, one row) or ``both`` (the default:
 both, side by side, against the same ceiling); ``--real-time F`` paces the plant to F times the wall
-clock and prints how late its steps began (p50, p99, max). Figures, not a test.
+clock and prints how late its steps began (p50, p99, max). Also: each process's start-up (wall
+seconds until it was ready to fly, as it reported), the CPU of the whole short flight summed over
+the processes, and the engine's speed on the same mission in the same run (``graph_over_engine``:
+the graph's speed as a ratio that does not move with the host's speed). Figures, not a test.
 """
 
 from __future__ import annotations
@@ -50,21 +53,35 @@ def flight(args: argparse.Namespace, layout: str, duration: float) -> tuple[obje
     return r, size
 
 
+def engine_rate(args: argparse.Namespace) -> float:
+    """The in-process engine's steps per second on the same mission, in the same run (so the
+    graph's speed can be read as a ratio on a host whose speed changes by the hour)."""
+    from tiltrotor_ros.engine import simulate
+
+    cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=args.duration)
+    simulate(cfg)  # compile / warm
+    res = simulate(cfg)
+    return res.steps / res.wall_time_s
+
+
 def measure(args: argparse.Namespace, layout: str, ceil: float) -> dict:
     """One layout's figures: a long and a short flight, CPU and memory per process."""
     long, size = flight(args, layout, args.duration)
     short = flight(args, layout, args.short)[0] if args.short > 0 else None
     rate = long.steps / long.wall_time_s
+    engine = engine_rate(args)
     procs = {}
     for name, res in long.processes.items():
         row: dict[str, object] = {"cpu_s": res["cpu_s"] if res else None}
         row["peak_rss_mb"] = res["peak_rss_mb"] if res else None
+        row["ready_s"] = res.get("ready_s") if res else None
         s = short.processes.get(name) if short else None
         if res and s:
             row["cpu_us_per_step"] = round(
                 (res["cpu_s"] - s["cpu_s"]) / (long.steps - short.steps) * 1e6
             )
             row["peak_rss_mb_short"] = s["peak_rss_mb"]
+            row["cpu_s_short"] = s["cpu_s"]
             row["rss_growth_mb"] = round(res["peak_rss_mb"] - s["peak_rss_mb"], 1)
         procs[name] = row
     per_step = [p.get("cpu_us_per_step") for p in procs.values()]
@@ -86,6 +103,17 @@ def measure(args: argparse.Namespace, layout: str, ceil: float) -> dict:
         "cpu_bound_steps_per_s": round(cores * 1e6 / total) if total else None,
         "cpu_bound_over_ceiling": round(cores * 1e6 / total / ceil, 3) if total else None,
         "peak_rss_mb_all_processes": round(sum(p["peak_rss_mb"] or 0 for p in procs.values()), 1),
+        # A whole flight of --short seconds, start-up included, summed over the processes:
+        "cpu_s_short_flight_all_processes": round(
+            sum(p.get("cpu_s_short") or 0 for p in procs.values()), 2
+        )
+        if short
+        else None,
+        "ready_s_max": max(
+            (p["ready_s"] for p in procs.values() if p.get("ready_s")), default=None
+        ),
+        "engine_steps_per_s": round(engine),
+        "graph_over_engine": round(rate / engine, 4),
         "cores": cores,
         "bag_bytes_per_sim_s": round(size / args.duration),
         "executor": os.environ.get("TILTROTOR_EXECUTOR", "direct"),
@@ -143,11 +171,12 @@ def main() -> int:
         print(f"{k:36s} " + " ".join(f"{r[k]!s:>24s}" for r in results))
     for r in results:
         print(f"\n{r['layout']}: {'process':20s} {'cpu s':>7s} {'us/step':>8s} {'peak MB':>8s} "
-              f"{'@short':>7s} {'growth':>7s}")  # fmt: skip
+              f"{'@short':>7s} {'growth':>7s} {'ready s':>7s}")  # fmt: skip
         for name, p in r["processes"].items():
             print(f"{'':{len(r['layout']) + 2}s}{name:20s} {_f(p.get('cpu_s'), 7, 2)} "
                   f"{_f(p.get('cpu_us_per_step'), 8, 0)} {_f(p.get('peak_rss_mb'), 8, 1)} "
-                  f"{_f(p.get('peak_rss_mb_short'), 7, 1)} {_f(p.get('rss_growth_mb'), 7, 1)}")  # fmt: skip
+                  f"{_f(p.get('peak_rss_mb_short'), 7, 1)} {_f(p.get('rss_growth_mb'), 7, 1)} "
+                  f"{_f(p.get('ready_s'), 7, 2)}")  # fmt: skip
     return 0
 
 

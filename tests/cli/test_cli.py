@@ -107,7 +107,9 @@ def test_malformed_gait_file_exit_2(tmp_path):
 
 
 @settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(
     flag=st.sampled_from(["--period", "--scale", "--duration", "--kp", "--sup-start"]),

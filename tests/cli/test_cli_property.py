@@ -91,7 +91,7 @@ def stand_ins(monkeypatch, work):
         return [_touch(Path(out) / "radar_line.png")]
 
     player = type(sys)("tiltrotor_ros.nodes.player")
-    player.play = lambda bag, rate, domain: 0
+    player.play = lambda bag, rate, domain, **kw: 0
     monkeypatch.setitem(sys.modules, "tiltrotor_ros.nodes.player", player)
     monkeypatch.setitem(sys.modules, "rclpy", type(sys)("rclpy"))
     monkeypatch.setattr(orchestrate, "fly", fly)
@@ -186,11 +186,10 @@ def argv(draw, w: Path):
             *_flags(draw, {"--sup-start": num, "--from": num, "--plot": path, "--json": None}),
         ]
     if command == "replay":
-        return [
-            "replay",
-            draw(bag),
-            *_flags(draw, {"--check": None, "--rate": num, "--domain-id": num, "--json": None}),
-        ]
+        flags = {"--check": None, "--rate": num, "--domain-id": num, "--json": None,
+                 "--timing": one(st.sampled_from(["lockstep", "free", "x"])),
+                 "--topics": one(st.sampled_from(["/tiltrotor/odom", "x,", ""]))}  # fmt: skip
+        return ["replay", draw(bag), *_flags(draw, flags)]
     if command == "grid":
         flags = {"--out": path, "--gaits": many(gait), "--periods": many(NUMBER),
                  "--references": many(st.sampled_from(["line", "circle", "hover", "x"])),

@@ -200,7 +200,9 @@ _NODES = ("gait_scheduler", "reference_generator", "controller", "recorder", "si
 
 
 @settings(
-    max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=12,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(kind=st.sampled_from(_NODES), data=st.data())
 def test_any_bad_parameter_is_refused_in_one_line_or_flown(domain, tmp_path, kind, data):

@@ -61,7 +61,8 @@ class FlightResult:
     message: str = ""
     evaluation: dict[str, Any] = field(default_factory=dict)
     logs: str = ""
-    # Per node: {"cpu_s", "peak_rss_mb"} as the process reported at exit (None: it could not).
+    # Per node: {"cpu_s", "peak_rss_mb"} as the process reported at exit, and "ready_s" (wall
+    # seconds from its start until it was ready to fly) when it reported it (None: no report).
     processes: dict[str, dict[str, float] | None] = field(default_factory=dict)
     compile_time_s: float = 0.0  # compiling the core's kernels before the nodes started
     layout: str = "process"
@@ -297,7 +298,7 @@ def fly(
                 failure = "; ".join(f"{n} {sup.children[n].describe_exit()}: "
                                     f"{sup.children[n].last_problem()}"
                                     for n, c in codes.items() if c != 0)  # fmt: skip
-            processes = {n: c.reports.get("resources") for n, c in sup.children.items()}
+            processes = {n: _usage(c.reports) for n, c in sup.children.items()}
     finally:
         lease.__exit__(None, None, None)
     for p in processes.values():
@@ -323,6 +324,18 @@ def attach_hint(domain: int, namespace: str, logdir: Path) -> str:
     return (f"ROS domain {domain}, localhost only{note}; watch it with: ROS_DOMAIN_ID={domain} "
             f"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ros2 topic echo {namespace.rstrip('/')}/odom; "
             f"logs in {logdir}")  # fmt: skip
+
+
+def _usage(reports: dict[str, dict]) -> dict[str, float] | None:
+    """A child's resource report with its start-up time merged in (None: it sent no resources)."""
+    res = reports.get("resources")
+    if res is None:
+        return None
+    out = dict(res)
+    ready = reports.get("ready", {}).get("startup_s")
+    if ready is not None:
+        out["ready_s"] = float(ready)
+    return out
 
 
 def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
