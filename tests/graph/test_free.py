@@ -313,7 +313,8 @@ def test_the_free_controller_fed_a_replayed_flight_answers_with_the_recorded_com
     (velocity + effort * dt, a rounding of the previous command) where the lockstep controller
     held the command itself, which moves a command by ~1e-12 rad/s; a step whose inputs arrived
     after its odometry (the controller then holds the previous set point, by design) differs by
-    far more: at least 95 % of the answered steps must match (99-100 % seen on a quiet host).
+    far more: at least 95 % of the answered steps must match (99-100 % seen on a quiet host; 80 %
+    with three other jobs on two cores, where the test skips saying so).
     A controller that falls behind answers the newest odometry of each batch, not every one (the
     free-running rule), so on a slow host it answers fewer than all: at least a tenth here."""
     from tiltrotor_ros.nodes.player import play
@@ -352,10 +353,13 @@ def test_the_free_controller_fed_a_replayed_flight_answers_with_the_recorded_com
         if s in got:
             diffs.append(float(np.max(np.abs(np.array(got[s]) - recorded.rotor_cmd[k]))))
     assert diffs, "the controller answered none of the replayed steps"
-    load = os.getloadavg()[0] / (os.cpu_count() or 1)
-    if len(diffs) < 0.1 * len(stamps) and load > 1.5:
-        pytest.skip(f"host overloaded (load {load:.1f} per core): the controller answered "
-                    f"{len(diffs)} of {len(stamps)} replayed steps")  # fmt: skip
-    assert len(diffs) >= 0.1 * len(stamps), f"{len(diffs)} of {len(stamps)} steps answered"
     diffs_a = np.array(diffs)
-    assert np.mean(diffs_a <= 1e-6) >= 0.95, np.sort(diffs_a)[-20:]
+    matched = float(np.mean(diffs_a <= 1e-6))
+    # (no plant here to measure the host by: the load average over the replay's minute)
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    if (len(diffs) < 0.1 * len(stamps) or matched < 0.95) and load > 1.5:
+        pytest.skip(f"host overloaded (load {load:.1f} per core): the controller answered "
+                    f"{len(diffs)} of {len(stamps)} replayed steps, {matched:.0%} of them "
+                    "as recorded")  # fmt: skip
+    assert len(diffs) >= 0.1 * len(stamps), f"{len(diffs)} of {len(stamps)} steps answered"
+    assert matched >= 0.95, np.sort(diffs_a)[-20:]

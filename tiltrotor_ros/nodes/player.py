@@ -26,6 +26,7 @@ from msgs_schema import contract as C
 from msgs_schema import messages as M
 
 from ..bag.reader import BagError, mcap_file
+from ..config.timing import FreeTiming
 from .common import msg_type, qos_profile, ros_env_defaults
 
 
@@ -39,8 +40,10 @@ def restamped(data: bytes, offset_ns: int) -> bytes:
 
 # Of the messages sharing a log time, the order a live source sends them in: inputs first.
 ORDER = {C.TILT_SETPOINT: 0, C.REFERENCE: 1, C.ROTOR_STATE: 2, C.ODOM: 3}
-# Live, set points and references go out this long before their stamp (FreeTiming's default).
-LEAD_NS = 500_000
+# Live, set points and references go out this long before their stamp, as the free-running gait
+# scheduler and reference generator send them (FreeTiming's default set_point_lead_s; the
+# controller keeps them by stamp, so a lead only makes them arrive in time).
+LEAD_NS = round(FreeTiming().set_point_lead_s * 1e9)
 LEAD_TOPICS = (C.TILT_SETPOINT, C.REFERENCE)
 
 
