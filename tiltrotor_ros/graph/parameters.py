@@ -118,6 +118,9 @@ class RecorderOptions:
     plant_gone_s: float = declared(2.0, "finalize the bag and exit once the plant has been gone (no "
                                    "publisher on odom) and nothing arrived for this long", unit="s",
                                    gt=0.0, le=3600.0)  # fmt: skip
+    drain_s: float = declared(10.0, "lockstep: once the plant is gone, how long (nothing arriving) "
+                              "to wait for every topic to catch up with its odometry before "
+                              "finalizing an incomplete bag", unit="s", gt=0.0, le=3600.0)  # fmt: skip
     run_config: str = declared("", "JSON of the run configuration, stored in the bag's metadata")
     chunk_size: int = declared(1 << 20, "MCAP chunk size", unit="bytes", gt=0, le=1 << 30)
     spin: SpinOptions = declared(default_factory=lambda: SpinOptions(batch_period_s=PIPELINED_BATCH_S),

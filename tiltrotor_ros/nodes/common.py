@@ -417,10 +417,12 @@ class PublicationGate:
         self.gate.rearm()
 
 
-def wait_acked(publishers: list[Any], seconds: float = 3.0) -> None:
+def wait_acked(publishers: list[Any], seconds: float = 4.5) -> None:
     """Before exiting: let reliable readers (the recorder) acknowledge everything published,
     all publishers at once (acknowledgements come with the writers' heartbeats, so waiting for
-    one after the other would add their delays up), at most ``seconds`` in all."""
+    one after the other would add their delays up), at most ``seconds`` in all: one Fast DDS
+    heartbeat period (3 s, after which a message the transport dropped is sent again) and a
+    margin, within the supervisor's SIGINT grace (5 s)."""
     from rclpy.duration import Duration
 
     pending = list(publishers)

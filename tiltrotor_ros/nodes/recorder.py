@@ -2,9 +2,12 @@
 
 Raw subscriptions hand over the CDR bytes untouched; log time = publish time = the message's
 header stamp (``/clock``: its time). The plant owns the flight's length: the recorder finishes by
-itself once the plant has gone away (no publisher on ``odom``) and nothing has arrived for
-``plant_gone_s``; on SIGINT or SIGTERM (also sent when its supervisor dies) it finalizes what
-it has.
+itself once the plant has gone away (no publisher on ``odom``), nothing has arrived for
+``plant_gone_s`` and, in lockstep, every topic has caught up with the plant's odometry (one message
+per step). A reliable message the transport dropped on a loaded host is sent again only at the
+writer's next heartbeat (Fast DDS: every 3 s), so a topic still behind is waited for, up to
+``drain_s`` of silence, before an incomplete bag is finalized. On SIGINT or SIGTERM (also sent
+when its supervisor dies) it finalizes what it has.
 """
 
 from __future__ import annotations
@@ -41,9 +44,11 @@ class Recorder(Node):
         p = declare_parameters(self, "recorder")
         o = options_from("recorder", p)
         self.plant_gone_s = o.plant_gone_s
+        self.drain_s = max(o.drain_s, o.plant_gone_s)
         self.batching = Batching(p)
         self.watch = PlantWatch(self, period_s=0.0)
         self.last_message = time.monotonic()
+        self.counts: dict[str, int] = {}
         meta = {"run_config": o.run_config} if o.run_config else {}
         self.timing = str(p["timing"])
         try:
@@ -75,6 +80,14 @@ class Recorder(Node):
                 t.name,
                 lambda data, topic=topic, read=read: self.on_message(topic, data, read),
             )
+        ns = self.get_namespace()
+        self.odom_topic = C.resolve(C.ODOM, ns)
+        # lockstep: one message per step on each of these (what the bag's check demands)
+        self.per_step = (
+            [C.resolve(t.name, ns) for t in C.topics("lockstep")]
+            if self.timing == "lockstep"
+            else []
+        )
         self.get_logger().info(f"recording {len(C.topics(self.timing))} topics to {self.bag.path}")
 
     def on_message(
@@ -96,13 +109,35 @@ class Recorder(Node):
             sent = int(info.get("source_timestamp") or stamp)
             self.bag.write(topic, stamp, bytes(data), log_time=received, publish_time=sent)
         self.last_message = time.monotonic()
-        self.watch.seen = True  # a flight is on: every message follows the plant's odom
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        # (The plant is "seen" only on the graph: a message can arrive before this node's graph
+        # cache lists the plant's writer, and a plant not listed yet is not a plant gone.)
+
+    def behind(self) -> dict[str, int]:
+        """Lockstep topics with fewer messages than the odometry (empty: caught up)."""
+        n = self.counts.get(self.odom_topic, 0)
+        return {t: self.counts.get(t, 0) for t in self.per_step if self.counts.get(t, 0) < n}
 
     def done(self) -> bool:
-        """The plant has gone away and everything it caused has arrived."""
-        self.watch.check()
+        """The plant has gone away and everything it caused has arrived (or, after ``drain_s``
+        of silence, will not)."""
+        present = self.watch.check()
         quiet = time.monotonic() - self.last_message
-        return self.watch.gone_for() >= self.plant_gone_s and quiet >= self.plant_gone_s
+        if self.watch.gone_for() >= self.plant_gone_s and quiet >= self.plant_gone_s:
+            behind = self.behind()
+            if not behind:
+                return True
+            if quiet >= self.drain_s:
+                self.get_logger().warning(
+                    "finalizing an incomplete bag after "
+                    f"{self.drain_s:g} s without messages: odom {self.counts.get(self.odom_topic, 0)}, "
+                    + ", ".join(f"{t} {n}" for t, n in sorted(behind.items()))
+                )
+                return True
+            return False
+        # messages came but the plant never showed on the graph (a flight shorter than this
+        # node's discovery), and nothing for drain_s: that flight is over
+        return bool(self.counts) and not present and not self.watch.seen and quiet >= self.drain_s
 
     def on_lost(self, topic: str, info: Any) -> None:
         self.lost[topic] = self.lost.get(topic, 0) + int(getattr(info, "total_count_change", 1))

@@ -1,0 +1,64 @@
+"""The recorder does not finalize while a lockstep topic is behind the plant's odometry.
+
+Found by ``bench/startup.py`` on a loaded host (flight 45 of 50): the plant had flown its 1000
+steps, the recorder had all 1000 odometry messages but only 901 tilt set points and references and
+859 rotor commands, and it finalized after ``plant_gone_s`` (0.3 s) of silence. A reliable message
+the transport dropped is sent again only at the writer's next heartbeat (Fast DDS: every 3 s), so
+the rest was on its way. (The same loss as the issue's ``test_workspace`` failure: "the recorder
+missed 285 set points that the controller got".) Here a fake flight: a "plant" node publishes the
+odometry and leaves; half the tilt set points arrive with it, the rest a second and a half after
+it left. Before the fix the bag held half of them.
+"""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+import rclpy
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from tiltrotor_ros.bag.tables import read
+from tiltrotor_ros.nodes.common import contract_publisher
+
+from .conftest import NS
+
+pytestmark = pytest.mark.graph
+N = 200
+
+
+def _wait_matched(peer, pub, timeout: float = 120.0) -> None:
+    assert peer.spin_until(lambda: pub.get_subscription_count() >= 1, timeout), "no recorder"
+
+
+def test_a_topic_behind_the_odometry_is_waited_for_after_the_plant_is_gone(
+    tmp_path, start_node, peer
+):
+    bag = tmp_path / "bag"
+    rec = start_node("recorder", bag=str(bag), plant_gone_s=0.3, drain_s=3.0)
+    plant = rclpy.create_node("sim_node", namespace=NS, context=peer.context)
+    odom = contract_publisher(plant, C.ODOM)
+    tilt = contract_publisher(peer.node, C.TILT_SETPOINT)
+    _wait_matched(peer, odom)
+    _wait_matched(peer, tilt)
+    z3, z4 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)
+    for k in range(N):
+        odom.publish(M.odom(k * 1_000_000, z3, (1.0, 0.0, 0.0, 0.0), z3, z3))
+        if k < N // 2:
+            tilt.publish(M.tilt_setpoint(k * 1_000_000, z4, z4))
+    # let the recorder see the plant on its graph, then the plant leaves
+    peer.spin_until(lambda: False, 1.0)
+    plant.destroy_node()
+    time.sleep(1.5)  # the late half, after the recorder's plant_gone_s
+    assert rec.poll() is None, "the recorder finalized with a topic behind the odometry"
+    for k in range(N // 2, N):
+        tilt.publish(M.tilt_setpoint(k * 1_000_000, z4, z4))
+    assert rec.wait(timeout=120) == 0
+    err = rec.stderr.read().decode()
+    tables = read(bag)
+    assert len(tables[C.ODOM].stamp_ns) == N
+    assert len(tables[C.TILT_SETPOINT].stamp_ns) == N  # every one, the late half too
+    # the topics this fake flight never published are what the bag lacks, and it says so
+    assert "finalizing an incomplete bag after 3 s without messages" in err, err[-2000:]
+    assert "rotor_cmd 0" in err
