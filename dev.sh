@@ -3,6 +3,8 @@
 #   ./dev.sh fly    set up and fly the default mission through the ROS 2 graph, record, evaluate
 #   ./dev.sh test   set up and run ruff, the import layers and the test suite (what CI runs)
 #   ./dev.sh lint   ruff check + format check
+#   ./dev.sh docs   build the docs site (strict) and serve it on http://127.0.0.1:8000
+#   ./dev.sh docs build  only build it, into site/
 #   ./dev.sh bench  set up (with RotorPy) and print the main performance figures: engine vs RotorPy,
 #                   the grid, both graph layouts, bags at engine speed (bench/*.py)
 #   ./dev.sh bench NAME [ARGS]  one benchmark, bench/NAME.py, with its own arguments
@@ -57,6 +59,16 @@ case "$task" in
             echo "== bench/$b.py"
             "$VENV/bin/python" "bench/$b.py"
         done
+        ;;
+    docs)
+        setup "test,ros"
+        export NO_MKDOCS_2_WARNING=1
+        if [ "${1:-serve}" = build ]; then
+            shift || true
+            exec "$VENV/bin/python" -m mkdocs build --strict "$@"
+        fi
+        [ "${1:-}" = serve ] && shift
+        exec "$VENV/bin/python" -m mkdocs serve --strict "$@"
         ;;
     lint)
         setup test

@@ -130,7 +130,7 @@ TOPIC_BY_NAME = {t.name: t for t in ALL_TOPICS}
 # ---- free-running timing (``timing: free``) ---------------------------------------------------
 #
 # Every node runs its own loop on the host's clock and uses the newest value of each input (a
-# flight stack's way; README, *Free-running timing*). Stamps are the host clock's (ROS time,
+# flight stack's way; docs, *Free-running timing*). Stamps are the host clock's (ROS time,
 # ns); the plant announces the flight's t = 0 on ``flight_start`` (latched) before its first
 # cycle, and every loop's grid is t0 + k * its period. A value stamped t is for time t: the gait
 # scheduler and the reference generator publish theirs ``set_point_lead_s`` ahead, and a consumer

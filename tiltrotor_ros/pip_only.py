@@ -13,9 +13,10 @@ import sys
 
 # import name -> requirement (as in pyproject.toml's dependencies)
 PIP_ONLY = {"mcap": "mcap>=1.1", "zstandard": "zstandard>=0.22"}
-# the same for the test extra (tests only; README's colcon section)
+# the same for the test extra (tests only; the docs' colcon page)
 PIP_ONLY_TEST = ("import-linter>=2.1", "mcap-ros2-support>=0.5", "dask[distributed]>=2024.1",
-                 "pyarrow>=14")  # fmt: skip
+                 "pyarrow>=14", "mkdocs>=1.6", "mkdocs-material>=9.5",
+                 "mkdocstrings[python]>=0.27")  # fmt: skip
 
 
 def install_line(requirements: tuple[str, ...] | None = None) -> str:

@@ -93,7 +93,7 @@ def test_every_package_xml_key_resolves_with_rosdep():
     assert not unknown, f"package.xml keys rosdep cannot resolve: {unknown}"
 
 
-def test_what_rosdep_cannot_install_is_one_pip_line_in_package_xml_and_the_readme():
+def test_what_rosdep_cannot_install_is_one_pip_line_in_package_xml_and_the_docs():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     deps = {_name(r): r for r in project["dependencies"]}
     tests = {_name(r): r for r in project["optional-dependencies"]["test"]}
@@ -101,7 +101,7 @@ def test_what_rosdep_cannot_install_is_one_pip_line_in_package_xml_and_the_readm
         assert deps[_name(requirement)] == requirement, (module, requirement)
     for requirement in PIP_ONLY_TEST:
         assert tests[_name(requirement)] == requirement
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs/how-to/colcon.md").read_text()  # the README's colcon section moved there
     xml_text = (ROOT / "package.xml").read_text()
     for line in (install_line(), install_line(PIP_ONLY_TEST)):
         assert line in readme, line

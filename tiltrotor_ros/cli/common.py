@@ -103,7 +103,7 @@ def _flag_kwargs(leaf: fields.Leaf) -> dict[str, Any]:
 
 RUN_GROUPS = (
     ("run", lambda leaf: leaf.path[0] not in ("controller", "vehicle")),
-    ("controller (defaults and deviations from the paper: README)", lambda leaf: leaf.path[0] == "controller"),
+    ("controller (defaults and deviations from the paper: docs)", lambda leaf: leaf.path[0] == "controller"),
     ("vehicle (the paper's values; plant and controller model)", lambda leaf: leaf.path[0] == "vehicle"),
 )  # fmt: skip
 

@@ -80,7 +80,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--json", action="store_true", help="print the scale and its analysis as JSON"
     )
     p_fs.set_defaults(func=cmd_find_scale)
-    p_fig = gsub.add_parser("figures", help="write the README's gait figures")
+    p_fig = gsub.add_parser("figures", help="write the gait figures of the docs (docs/figures)")
     p_fig.add_argument("--out", default="docs/figures", metavar="DIR",
                        help="output folder (default docs/figures)")  # fmt: skip
     p_fig.set_defaults(func=cmd_figures)

@@ -4,7 +4,7 @@
 only; the graph's bag equals the engine's byte for byte. ``free``: the flight-stack way; each
 node runs on its own loop on the host's clock, uses the newest value of each input and watches
 its age, fails safe when it is too old, and the run reports its measured latency and losses
-(README, *Free-running timing*). Every limit here is declared once; the nodes' ROS parameters,
+(docs: Explanation, *Free-running timing*). Every limit here is declared once; the nodes' ROS parameters,
 ``tiltrotor fly``'s flags and the bag's run record are made from these declarations.
 
 Values marked [project] are this project's choices, set from the systems users know: PX4 fails

@@ -6,7 +6,7 @@ swing. Rotors 1..4 take legs LF, LH, RH, RF with signs (+, +, -, -) (the notes' 
 a diagonal leg pair in phase gives parallel lateral thrusts (alpha_3 = -alpha_1). The walk uses
 the mirrored signs (+, -, -, +), which keep that property: with (+, +, -, -) no amplitude makes
 a lateral-sequence walk (duty 0.6-0.7) both singular at zero attitude unscaled and
-thrust-feasible at 1/3 (every rotor's hover thrust positive), see README 'Gaits'. The tables under ``data/`` were
+thrust-feasible at 1/3 (every rotor's hover thrust positive), see the docs' 'Gaits'. The tables under ``data/`` were
 written by ``python -m tiltrotor_ros.gaits.construct`` from the parameters in ``FOOTFALLS``.
 """
 
@@ -75,7 +75,7 @@ _SOURCE = (
 # than forward, so each sweep is offset by LEG_OFFSET_DEG (before scaling). It gives every gait a
 # constant lateral thrust component that the conventional decoupler leaves to the position loop
 # and the modified one cancels; with it the walk (1/3, T = 1 s, line) reproduces the paper's two
-# numbers (README 'Reproduction'). The offset adds no yaw torque (the signed tilts sum to zero).
+# numbers (the docs' 'Reproduction'). The offset adds no yaw torque (the signed tilts sum to zero).
 LEG_OFFSET_DEG = 15.0
 
 FOOTFALLS: tuple[Footfall, ...] = (

@@ -205,7 +205,7 @@ def plot_singular_curves(
 
 
 def write_readme_figures(out: str | Path) -> list[Path]:
-    """The README's gait figures: every waveform at scale 1 and at the paper's scale, and the
+    """The docs' gait figures (Explanation, Gaits): every waveform at scale 1 and at the paper's scale, and the
     singular curves (1, 1/2, 1/3) of each gait."""
     from .table import GAIT_NAMES, load_gait
 

@@ -5,7 +5,7 @@ has of each input and watches its age. Values are kept by stamp (best-effort tra
 reorder; a stamp held already is ignored), so a consumer takes the newest value stamped at or
 before the time it needs (``at``) and judges its age on the message's stamp against its clock (as
 PX4 judges offboard set points): every stamp of a free-running flight comes from one clock
-(README, *Free-running timing*).
+(docs: Explanation, *Free-running timing*).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Studies beyond the paper's grid: sweeps of many grids over sampled axes (gait
 reconstruction, outer loop, model mismatch, actuator lag), on local processes or a Dask
-cluster, with resumable results and the analyses the README reports.
+cluster, with resumable results and the analyses the docs report.
 
 Modules: ``spec`` (study files), ``axes`` (what can vary), ``sampling``, ``plan`` (runs and
 their ids), ``screen`` (samples dropped before running), ``worker`` (what a worker executes),
