@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "grid": ("grid", "the paper's 48-run grid (+ trot and set-point rows), tables and figures"),
     "bag": ("bag", "inspect a bag, recover what is readable in a damaged one, export it as tables"),
     "sweep": ("sweep", "a study: sampled axes x the paper's cells, on local processes or Dask"),
+    "fit": ("fit", "search a study's axes for the reconstruction closest to the paper's claims"),
 }
 
 

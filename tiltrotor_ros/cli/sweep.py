@@ -78,6 +78,9 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--workers is for local processes; a Dask cluster brings its own workers")
     try:
         study = load_study(args.study)
+        if study.sampling == "search":
+            raise StudyError(f"{args.study}: a search study (sampling = \"search\"): run it "
+                             "with `tiltrotor fit`")  # fmt: skip
         out = Path(args.out) if args.out else Path("out/studies") / study.name
         with Activity("sweep", f"planning {study.name} (screening samples)",
                       enabled=wanted(json_output=args.json), delay_s=1.0):  # fmt: skip

@@ -8,6 +8,10 @@ the mirrored signs (+, -, -, +), which keep that property: with (+, +, -, -) no 
 a lateral-sequence walk (duty 0.6-0.7) both singular at zero attitude unscaled and
 thrust-feasible at 1/3 (every rotor's hover thrust positive), see README 'Gaits'. The tables under ``data/`` were
 written by ``python -m tiltrotor_ros.gaits.construct`` from the parameters in ``FOOTFALLS``.
+
+A footfall with a stance or swing *shape* above 0 is a sweep of the smooth family
+(``smooth.py``: beta-shaped leg speed, the same extremes at the same footfalls); every shipped
+gait has shapes 0, the piecewise-linear sweep.
 """
 
 from __future__ import annotations
@@ -15,6 +19,10 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
+
+from . import smooth
 
 LEGS = ("LF", "LH", "RH", "RF")  # leg driving rotor 1, 2, 3, 4
 NOTES_SIGNS = (1.0, 1.0, -1.0, -1.0)  # the research notes' convention
@@ -34,6 +42,13 @@ class Footfall:
     description: str
     signs: tuple[float, float, float, float] = NOTES_SIGNS
     offset_deg: float = 0.0  # mean leg angle (limbs sweep asymmetrically about the vertical)
+    stance_shape: float = 0.0  # 0: constant leg speed in stance; > 0: smooth (smooth.py)
+    swing_shape: float = 0.0  # the same for swing
+
+    @property
+    def is_smooth(self) -> bool:
+        """A sweep of the smooth family (a shape above 0), not the piecewise-linear one."""
+        return self.stance_shape > 0.0 or self.swing_shape > 0.0
 
 
 def leg_angle(
@@ -48,7 +63,10 @@ def leg_angle(
 
 def keyframes(f: Footfall) -> tuple[list[float], list[list[float]]]:
     """Phases (every touchdown and liftoff) and the four rotor angles there; linear
-    interpolation between them reproduces the waves exactly."""
+    interpolation between them reproduces the waves exactly. A smooth sweep adds
+    ``smooth.KNOTS`` evenly spaced phases (``smooth_keyframes``)."""
+    if f.is_smooth:
+        return smooth_keyframes(f)
     marks = set()
     for leg in LEGS:
         td = f.touchdown[leg] % 1.0
@@ -63,12 +81,31 @@ def keyframes(f: Footfall) -> tuple[list[float], list[list[float]]]:
     return phases, rows
 
 
+def smooth_keyframes(f: Footfall) -> tuple[list[float], list[list[float]]]:
+    """Keyframes of a smooth sweep: every touchdown and liftoff and ``smooth.KNOTS`` evenly
+    spaced phases (linear interpolation is within about 0.01 deg of the sweep)."""
+    marks = [f.touchdown[leg] + d for leg in LEGS for d in (0.0, f.duty)]
+    phases = smooth.phases(marks)
+    ph = np.asarray(phases)
+    cols = [s * smooth.sweep(ph, f.touchdown[leg], f.duty, f.amplitude_deg, f.offset_deg,
+                             f.stance_shape, f.swing_shape)
+            for leg, s in zip(LEGS, f.signs, strict=True)]  # fmt: skip
+    rows = [[round(float(c[i]), 6) + 0.0 for c in cols] for i in range(len(phases))]
+    return phases, rows
+
+
 _SOURCE = (
     "[assumption] Reconstructed: the paper's figure for this gait is lost. Footfall timing from "
     "textbook cat gait data (Vilensky 1991 was not reachable), each leg a piecewise-linear sweep "
     "(offset + A at touchdown, offset - A at liftoff), rotors 1..4 = legs LF, LH, RH, RF with the "
     "signs above; "
     "see tiltrotor_ros/gaits/construct.py and README 'Gaits'."
+)
+_SMOOTH_SOURCE = (
+    "[assumption] Reconstructed: the paper's figure for this gait is lost. Footfall timing from "
+    "textbook cat gait data, each leg a smooth sweep (offset + A at touchdown, offset - A at "
+    "liftoff, beta-shaped leg speed with the stance and swing shapes above), rotors 1..4 = legs "
+    "LF, LH, RH, RF with the signs above; see tiltrotor_ros/gaits/smooth.py."
 )
 
 # Mean leg angle of the four cat gaits **[assumption, calibrated]**: limbs sweep further back
@@ -124,10 +161,12 @@ def to_toml(f: Footfall) -> str:
         f"# Touchdowns (fraction of the stride): {td}; duty factor {f.duty:g};",
         f"# sweep +-{f.amplitude_deg:g} deg about {f.offset_deg:g} deg before scaling; rotor signs "
         f"({', '.join('+' if v > 0 else '-' for v in f.signs)}).",
+        *([f"# smooth sweep: stance shape {f.stance_shape:g}, swing shape {f.swing_shape:g}."]
+          if f.is_smooth else []),
         f'name = "{f.name}"',
         f'label = "{f.label}"',
         f'description = "{f.description}"',
-        f'source = "{_SOURCE}"',
+        f'source = "{_SMOOTH_SOURCE if f.is_smooth else _SOURCE}"',
         'interpolation = "linear"',
         f"default_scale = {f.default_scale}",
         "",

@@ -9,10 +9,12 @@ Two kinds of axis:
 * **gait reconstruction parameters** (``gaits/construct.py``'s ``Footfall``): ``PARAM`` for every
   gait a run flies, or ``GAIT.PARAM`` for one gait (it wins over the plain name). ``PARAM`` is
   ``offset_deg`` (mean leg angle, deg), ``amplitude_deg`` (sweep +-A, deg), ``amplitude_scale``
-  (the shipped amplitude times this factor), ``duty`` (stance fraction of the stride) or
+  (the shipped amplitude times this factor), ``duty`` (stance fraction of the stride),
   ``signs`` (rotor <-> leg sign pattern: ``notes`` = (+, +, -, -), ``mirrored`` = (+, -, -, +),
-  or four characters such as ``"+--+"``). A run whose gait has such a value carries the
-  regenerated gait table (``RunConfig.gait_toml``).
+  or four characters such as ``"+--+"``), ``stance_shape`` or ``swing_shape`` (the exponent of
+  the smooth family's leg speed in stance / swing, ``gaits/smooth.py``; 0, the default, is the
+  piecewise-linear sweep). A run whose gait has such a value carries the regenerated gait table
+  (``RunConfig.gait_toml``).
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ from ..config.timing import FreeTiming
 from ..core import fields
 from ..gaits import GAIT_NAMES
 from ..gaits.construct import MIRRORED_SIGNS, NOTES_SIGNS
+from ..gaits.smooth import MAX_SHAPE
 
-GAIT_PARAMS = ("offset_deg", "amplitude_deg", "amplitude_scale", "duty", "signs")
+GAIT_PARAMS = ("offset_deg", "amplitude_deg", "amplitude_scale", "duty", "signs",
+               "stance_shape", "swing_shape")  # fmt: skip
 SIGN_NAMES = {"notes": NOTES_SIGNS, "mirrored": MIRRORED_SIGNS}
 # Set by the cells a study runs (its [run] table), so not axes then; never axes: the gait file
 # fields (a study's gaits are its reconstruction parameters).
@@ -115,7 +119,8 @@ def check(t: Target, value: Any, where: str) -> Any:
         raise StudyError(f"{where} must be a finite number, got {value!r}")
     value = float(value)
     bounds = {"offset_deg": (-90.0, 90.0), "amplitude_deg": (0.0, 90.0),
-              "amplitude_scale": (0.0, 10.0), "duty": (0.05, 0.95)}[t.param]  # fmt: skip
+              "amplitude_scale": (0.0, 10.0), "duty": (0.05, 0.95),
+              "stance_shape": (0.0, MAX_SHAPE), "swing_shape": (0.0, MAX_SHAPE)}[t.param]  # fmt: skip
     lo, hi = bounds
     if not lo <= value <= hi:
         raise StudyError(f"{where} must be between {lo:g} and {hi:g}, got {value!r}")

@@ -85,55 +85,83 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
             p.terminate()
 
 
+class LocalWorkers:
+    """``workers`` local processes kept between calls of ``run`` (a search runs one generation
+    per call); a pool broken by a dead worker is replaced. ``close`` ends the processes."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.pool: ProcessPoolExecutor | None = None
+
+    def run(self, work: list[list[Run]], sink: Sink) -> None:
+        """Run ``work``, each finished batch to ``sink``."""
+        workers = self.workers
+        pending = deque(enumerate(work))
+        attempts: dict[int, int] = {}
+        if self.pool is None:
+            self.pool = _pool(workers)
+        inflight: dict[Any, tuple[int, list[Run]]] = {}
+
+        def requeue(i: int, b: list[Run]) -> None:
+            attempts[i] = attempts.get(i, 0) + 1
+            if attempts[i] > RETRIES:
+                sink(b, lost_rows(b, f"worker process died {attempts[i]} times"))
+            else:
+                pending.appendleft((i, b))
+
+        def restart() -> None:
+            """The pool is gone with every batch in it (a worker died): requeue them, start anew."""
+            for i, b in inflight.values():
+                requeue(i, b)
+            inflight.clear()
+            if self.pool is not None:
+                _terminate(self.pool)
+            self.pool = _pool(workers)
+
+        try:
+            while pending or inflight:
+                while pending and len(inflight) < IN_FLIGHT * workers:
+                    i, b = pending.popleft()
+                    try:
+                        fut = self.pool.submit(run_batch, _tasks(b))
+                    except BrokenProcessPool:  # a worker died since the last results were taken
+                        pending.appendleft((i, b))  # never started: no attempt counted
+                        restart()
+                        continue
+                    inflight[fut] = (i, b)
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                broken = False
+                for fut in done:
+                    i, b = inflight.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        requeue(i, b)
+                    else:
+                        sink(b, res)
+                if broken:
+                    restart()
+        except BaseException:
+            self.close()  # interrupted: do not leave batches running
+            raise
+
+    def close(self) -> None:
+        if self.pool is not None:
+            _terminate(self.pool)
+            self.pool = None
+
+    def __enter__(self) -> LocalWorkers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def run_local(work: list[list[Run]], workers: int, sink: Sink) -> None:
     """Run ``work`` on ``workers`` local processes."""
-    pending = deque(enumerate(work))
-    attempts: dict[int, int] = {}
-    pool = _pool(workers)
-    inflight: dict[Any, tuple[int, list[Run]]] = {}
-
-    def requeue(i: int, b: list[Run]) -> None:
-        attempts[i] = attempts.get(i, 0) + 1
-        if attempts[i] > RETRIES:
-            sink(b, lost_rows(b, f"worker process died {attempts[i]} times"))
-        else:
-            pending.appendleft((i, b))
-
-    def restart() -> None:
-        """The pool is gone with every batch in it (a worker died): requeue them, start anew."""
-        nonlocal pool
-        for i, b in inflight.values():
-            requeue(i, b)
-        inflight.clear()
-        _terminate(pool)
-        pool = _pool(workers)
-
-    try:
-        while pending or inflight:
-            while pending and len(inflight) < IN_FLIGHT * workers:
-                i, b = pending.popleft()
-                try:
-                    fut = pool.submit(run_batch, _tasks(b))
-                except BrokenProcessPool:  # a worker died since the last results were taken
-                    pending.appendleft((i, b))  # never started: no attempt counted
-                    restart()
-                    continue
-                inflight[fut] = (i, b)
-            done, _ = wait(inflight, return_when=FIRST_COMPLETED)
-            broken = False
-            for fut in done:
-                i, b = inflight.pop(fut)
-                try:
-                    res = fut.result()
-                except BrokenProcessPool:
-                    broken = True
-                    requeue(i, b)
-                else:
-                    sink(b, res)
-            if broken:
-                restart()
-    finally:
-        _terminate(pool)
+    with LocalWorkers(workers) as local:
+        local.run(work, sink)
 
 
 # -- Dask ---------------------------------------------------------------------------------------

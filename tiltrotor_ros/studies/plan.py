@@ -72,6 +72,9 @@ def footfall(gait: str, overrides: dict[str, Any]) -> Footfall:
         changes["duty"] = float(overrides["duty"])
     if "signs" in overrides:
         changes["signs"] = signs_of(overrides["signs"])
+    for shape in ("stance_shape", "swing_shape"):
+        if shape in overrides:
+            changes[shape] = float(overrides[shape])
     text = ", ".join(f"{k} {v}" for k, v in sorted(overrides.items()))
     changes["description"] = f"Study variant of the shipped {gait} ({text})."
     return dataclasses.replace(f, **changes)

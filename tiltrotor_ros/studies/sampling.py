@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .axes import StudyError
 from .spec import Study
 
 Sample = dict[str, Any]
@@ -46,6 +47,9 @@ def draw(study: Study) -> list[Sample]:
         n = int(study.samples or 0)
         u = qmc.LatinHypercube(d=len(axes), seed=np.random.default_rng(study.seed)).random(n)
         out = [{a.name: a.at(float(u[i, j])) for j, a in enumerate(axes)} for i in range(n)]
+    elif study.sampling == "search":
+        raise StudyError(f"{study.name}: a search's samples come from its optimizer; run it with "
+                         "`tiltrotor fit`")  # fmt: skip
     else:  # pragma: no cover - the parser refuses it
         raise ValueError(study.sampling)
     if study.baseline and study.sampling != "oat":

@@ -38,27 +38,46 @@ def _tilts(gait: Gait) -> np.ndarray:
     return np.array([gait.sample(float(ph) * gait.period_s)[0] for ph in phases])
 
 
-def _check(name: str, overrides: dict[str, Any], p: VehicleParams) -> str | None:
-    """Why reconstruction ``overrides`` of gait ``name`` contradicts the paper's text (None:
-    it does not)."""
+def margins(name: str, overrides: dict[str, Any], p: VehicleParams) -> dict[str, float]:
+    """The quantities the rule judges for reconstruction ``overrides`` of gait ``name``: the
+    smallest det A(alpha, 0, 0) / det A(0, 0, 0) over the period unscaled (``det_unscaled``,
+    walk and gallops only: <= 0 means singular at zero attitude) and at the flown scale
+    (``det_flown``: > 0 means regular), and the smallest hover thrust margin at the flown scale
+    (``thrust_flown``: > 0 means flyable with one-way rotors; -inf when no hover input exists)."""
     from ..gaits.construct import to_toml
 
     table = parse_gait_text(to_toml(footfall(name, overrides)), name)
     k0 = det_coefficients(np.zeros((1, 4)), p)[0, 2]
     n = FLOWN_SCALE[name]
     flown = _tilts(Gait(table, 1.0, n))
-    regular_flown = bool(np.all(det_coefficients(flown, p)[:, 2] / k0 > 0.0))
+    out = {"det_flown": float(np.min(det_coefficients(flown, p)[:, 2] / k0))}
     if name in SINGULAR_UNSCALED:
         unscaled = det_coefficients(_tilts(Gait(table, 1.0, 1)), p)[:, 2] / k0
-        if np.all(unscaled > 0.0):
+        out["det_unscaled"] = float(np.min(unscaled))
+    out["thrust_flown"] = float(np.min(hover_thrust_margin(flown, p)))
+    return out
+
+
+def verdict(name: str, m: dict[str, float]) -> str | None:
+    """Why gait ``name`` with ``margins`` ``m`` contradicts the paper's text (None: it does not)."""
+    n = FLOWN_SCALE[name]
+    regular_flown = m["det_flown"] > 0.0
+    if name in SINGULAR_UNSCALED:
+        if m["det_unscaled"] > 0.0:
             return f"{name}: not singular at zero attitude unscaled"
         if not regular_flown:
             return f"{name}: still singular at 1/{n}"
     elif not regular_flown:
         return f"{name}: singular unscaled"
-    if np.min(hover_thrust_margin(flown, p)) <= 0.0:
+    if m["thrust_flown"] <= 0.0:
         return f"{name}: needs a reversed rotor at 1/{n}"
     return None
+
+
+def _check(name: str, overrides: dict[str, Any], p: VehicleParams) -> str | None:
+    """Why reconstruction ``overrides`` of gait ``name`` contradicts the paper's text (None:
+    it does not)."""
+    return verdict(name, margins(name, overrides, p))
 
 
 def paper_text(study: Study, samples: list[dict[str, Any]],

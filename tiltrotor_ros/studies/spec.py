@@ -37,13 +37,28 @@ A study file is TOML::
     rule = "paper_text"            # see screen.py
 
     [report]                       # optional: what the sweep writes after its last run
-    kind = "claims"                # claims | oat | none
+    kind = "claims"                # claims | oat | search | none
+
+    [search]                       # sampling = "search" only (``tiltrotor fit``, search.py)
+    optimizer = "cma"              # CMA-ES (the ``cma`` package)
+    budget = 240                   # candidates to evaluate (the last generation is completed)
+    popsize = 12                   # candidates per generation (default: CMA-ES's 4 + 3 ln n)
+    sigma0 = 0.25                  # initial step, a fraction of each axis's range
+    x0 = "baseline"                # baseline (every axis at its baseline) | center
+    margin = 0.03                  # how clearly each claim must hold (score.py)
+    claims = ["C1", "C2"]          # the claims scored (default score.SCORED)
+    verify = 3                     # fly the best N candidates on verify_references too
+    verify_references = ["line", "circle"]
 
 An axis has either ``values`` (a list: grid and oat take every value, random and lhs draw
 from it) or ``range = [lo, hi]`` (continuous: random and lhs draw uniformly, log-uniformly
 with ``log = true``; grid and oat take ``points`` values spaced evenly, or geometrically).
 ``baseline`` is the value in the baseline sample and, for oat, while other axes vary; it
 defaults to the run's default value (for gait parameters: the shipped gait's own).
+
+``sampling = "search"`` draws no samples up front: an optimizer proposes them generation by
+generation (``search.py``) within the axes' ranges (an axis with one value is a constant; the
+search needs every gait parameter's baseline when it starts from the baseline).
 """
 
 from __future__ import annotations
@@ -68,8 +83,10 @@ from ..experiments.grid import REFERENCES as PAPER_REFERENCES
 from ..gaits import GAIT_NAMES
 from .axes import CELL_FIELDS, GAIT_PARAMS, NEVER_AXES, StudyError, Target, check, target
 
-SAMPLINGS = ("grid", "random", "lhs", "oat")
-REPORTS = ("none", "claims", "oat")
+SAMPLINGS = ("grid", "random", "lhs", "oat", "search")
+REPORTS = ("none", "claims", "oat", "search")
+OPTIMIZERS = ("cma",)
+X0 = ("baseline", "center")
 SCREENS = ("paper_text",)
 FORMAT = 1  # of the normalized study (part of every run id)
 MAX_RUNS = 10_000_000
@@ -151,6 +168,27 @@ class CellSpec:
 
 
 @dataclass(frozen=True)
+class SearchSpec:
+    """A search's settings (``[search]``). ``budget`` and the verification only extend a
+    search (a larger budget continues the same sequence of candidates), so they are not part
+    of the study's fingerprint."""
+
+    optimizer: str = "cma"
+    budget: int = 240
+    popsize: int | None = None
+    sigma0: float = 0.25
+    x0: str = "baseline"
+    margin: float = 0.03
+    claims: tuple[str, ...] = ()
+    verify: int = 0
+    verify_references: tuple[str, ...] = ("line", "circle")
+
+    def normalized(self) -> dict[str, Any]:
+        return {"optimizer": self.optimizer, "popsize": self.popsize, "sigma0": self.sigma0,
+                "x0": self.x0, "margin": self.margin, "claims": list(self.claims)}  # fmt: skip
+
+
+@dataclass(frozen=True)
 class Study:
     """A parsed and validated study file (see the module docstring)."""
 
@@ -169,10 +207,11 @@ class Study:
     screen: str | None = None
     report: str = "none"
     path: str = ""
+    search: SearchSpec | None = None
 
     def normalized(self) -> dict[str, Any]:
         """Everything that decides the runs, as JSON (not the name, description or report)."""
-        return {
+        out = {
             "format": FORMAT, "sampling": self.sampling, "samples": self.samples,
             "seed": self.seed, "baseline": self.baseline, "mode": self.mode,
             "axes": [a.to_dict() for a in self.axes],
@@ -180,6 +219,9 @@ class Study:
             "duration_s": self.duration_s, "sup_start_s": self.sup_start_s,
             "fixed": self.fixed, "screen": self.screen,
         }  # fmt: skip
+        if self.search is not None:
+            out["search"] = self.search.normalized()
+        return out
 
     @property
     def fingerprint(self) -> str:
@@ -330,7 +372,7 @@ def _parse(text: str, origin: str) -> Study:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"not a valid TOML file ({exc})") from None
-    _keys(doc, ("study", "run", "fixed", "axes", "screen", "report"), "the file")
+    _keys(doc, ("study", "run", "fixed", "axes", "screen", "report", "search"), "the file")
     st = _table(doc.get("study", {}), "[study]")
     _keys(st, ("name", "description", "sampling", "samples", "seed", "baseline"), "[study]")
     name = st.get("name", Path(origin).stem)
@@ -401,6 +443,7 @@ def _parse(text: str, origin: str) -> Study:
         raise StudyError(f"{clash[0]!r} is both an axis and fixed")
     if not axes and sampling != "grid":
         raise StudyError(f"[study] sampling {sampling!r} needs at least one axis in [axes]")
+    search = _search(doc, sampling, axes)
     for a in axes:
         if sampling == "grid" and a.values is None and a.points is None:
             raise StudyError(f"axis {a.name!r}: grid sampling needs points = N with a range")
@@ -428,9 +471,70 @@ def _parse(text: str, origin: str) -> Study:
     study = Study(name=name, description=description, sampling=sampling, axes=axes,
                   cells=tuple(cells), mode=mode, samples=samples, seed=seed, baseline=baseline,
                   duration_s=duration, sup_start_s=sup_start, fixed=fixed, screen=screen,
-                  report=report, path=origin)  # fmt: skip
+                  report=report, path=origin, search=search)  # fmt: skip
     _check_fixed(study)
     return study
+
+
+def _search(doc: dict[str, Any], sampling: str, axes: tuple[AxisSpec, ...]) -> SearchSpec | None:
+    """``[search]`` (with ``sampling = "search"`` only), validated."""
+    if sampling != "search":
+        if "search" in doc:
+            raise StudyError('[search] goes with sampling = "search"')
+        return None
+    from .score import SCOREABLE, SCORED
+
+    d = _table(doc.get("search", {}), "[search]")
+    _keys(d, ("optimizer", "budget", "popsize", "sigma0", "x0", "margin", "claims", "verify",
+              "verify_references"), "[search]")  # fmt: skip
+    optimizer = d.get("optimizer", "cma")
+    if optimizer not in OPTIMIZERS:
+        raise StudyError(f"[search] unknown optimizer {optimizer!r}; choose one of "
+                         f"{', '.join(OPTIMIZERS)}")  # fmt: skip
+    x0 = d.get("x0", "baseline")
+    if x0 not in X0:
+        raise StudyError(f"[search] x0 must be one of {', '.join(X0)}, got {x0!r}")
+    sigma0 = _number(d.get("sigma0", 0.25), "[search] sigma0")
+    if not 0.0 < sigma0 <= 1.0:
+        raise StudyError(
+            f"[search] sigma0 must be in (0, 1] (a fraction of each range), got {sigma0:g}"
+        )
+    margin = _number(d.get("margin", 0.03), "[search] margin")
+    if margin < 0:
+        raise StudyError(f"[search] margin must be >= 0, got {margin:g}")
+    claims = tuple(_list(d.get("claims", list(SCORED)), "[search] claims"))
+    for c in claims:
+        if c not in SCOREABLE:
+            raise StudyError(f"[search] unknown claim {c!r}; choose from {', '.join(SCOREABLE)}")
+    refs = tuple(
+        _list(d.get("verify_references", ["line", "circle"]), "[search] verify_references")
+    )
+    for r in refs:
+        if r not in REFERENCES:
+            raise StudyError(
+                f"[search] unknown reference {r!r}; choose one of {', '.join(REFERENCES)}"
+            )
+    popsize = d.get("popsize")
+    spec = SearchSpec(optimizer=optimizer, budget=_int(d.get("budget", 240), "[search] budget", lo=1),
+                      popsize=None if popsize is None else _int(popsize, "[search] popsize", lo=2),
+                      sigma0=sigma0, x0=x0, margin=margin, claims=claims,
+                      verify=_int(d.get("verify", 0), "[search] verify"),
+                      verify_references=refs)  # fmt: skip
+    free = [a for a in axes if a.values is None or len(a.values) > 1]
+    for a in axes:
+        if a.values is not None and len(a.values) > 1:
+            raise StudyError(f"axis {a.name!r}: a search varies ranges; give one value (a "
+                             "constant) or a range")  # fmt: skip
+        if a.range is not None and a.points is not None:
+            raise StudyError(f"axis {a.name!r}: points go with grid and oat sampling, not search")
+    if not free:
+        raise StudyError("[study] sampling 'search' needs at least one axis with a range")
+    if x0 == "baseline":
+        for a in free:
+            if a.baseline is None:
+                raise StudyError(f"axis {a.name!r}: the search starts from the baseline; give "
+                                 "baseline = ... (or [search] x0 = \"center\")")  # fmt: skip
+    return spec
 
 
 def _one_cell(flat: dict[str, Any]) -> dict[str, Any]:
@@ -469,6 +573,9 @@ def estimate_runs(study: Study) -> int:
         n = math.prod(len(a.grid()) for a in study.axes) if study.axes else 1
     elif study.sampling == "oat":
         n = 1 + sum(len(a.grid()) for a in study.axes)
+    elif study.sampling == "search":
+        assert study.search is not None
+        n = study.search.budget + int(study.baseline)
     else:
         n = int(study.samples or 0) + int(study.baseline)
     return n * n_cells
