@@ -12,7 +12,7 @@
        rosdep's database. Those without a key, which `rosdep install` cannot give a system-ROS
        user, are installed with pip (tiltrotor_ros/pip_only.py; a node missing one says this):
          run time:  python3 -m pip install "mcap>=1.1" "zstandard>=0.22"
-         tests:     python3 -m pip install "import-linter>=2.1" "mcap-ros2-support>=0.5" "dask[distributed]>=2024.1" "pyarrow>=14"
+         tests:     python3 -m pip install "import-linter>=2.1" "mcap-ros2-support>=0.5" "dask[distributed]>=2024.1" "pyarrow>=14" "cma>=3.3"
   -->
 
   <!-- pyproject's build-system: setuptools >= 68 (Ubuntu 24.04's, a Jazzy colcon build; the

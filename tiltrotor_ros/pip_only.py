@@ -15,7 +15,7 @@ import sys
 PIP_ONLY = {"mcap": "mcap>=1.1", "zstandard": "zstandard>=0.22"}
 # the same for the test extra (tests only; README's colcon section)
 PIP_ONLY_TEST = ("import-linter>=2.1", "mcap-ros2-support>=0.5", "dask[distributed]>=2024.1",
-                 "pyarrow>=14")  # fmt: skip
+                 "pyarrow>=14", "cma>=3.3")  # fmt: skip
 
 
 def install_line(requirements: tuple[str, ...] | None = None) -> str:
