@@ -9,6 +9,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   gen.py
+  studies/inverse/ANSWER.md
   img/overview.py
   __pycache__/
 
@@ -120,6 +121,8 @@ nav:
       - Studies beyond the paper's grid:
           - explanation/studies.md
           - "Report: reconstruction (claims)": studies/reconstruction/claims.md
+          - "Report: inverse (is there a reconstruction?)": studies/inverse/README.md
+          - "Report: inverse (the search's tables)": studies/inverse/search.md
           - "Report: sensitivity": studies/sensitivity/oat.md
           - "Report: model mismatch": studies/mismatch/oat.md
           - "Report: servo": studies/servo/oat.md
