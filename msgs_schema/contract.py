@@ -153,8 +153,12 @@ PLANT_STATUS_FIELDS = (
     "status_bits",  # graph.failsafe.PLANT_BITS (command stale / lost, tilt stale), as float
 )
 FREE_STATE_QOS = Qos(reliability="best_effort", history="keep_last", depth=10)
-LATCHED_QOS = Qos(reliability="reliable", history="keep_last", depth=1, durability="transient_local")
-RECORDER_FREE_DEPTH = 1000  # the recorder's best-effort readers keep this many (it reads in batches)
+LATCHED_QOS = Qos(
+    reliability="reliable", history="keep_last", depth=1, durability="transient_local"
+)
+RECORDER_FREE_DEPTH = (
+    1000  # the recorder's best-effort readers keep this many (it reads in batches)
+)
 
 FREE_TOPICS: tuple[Topic, ...] = (
     Topic(FLIGHT_START, "std_msgs/msg/Header", "sim_node", ("gait_scheduler", "reference_generator"),
@@ -187,6 +191,21 @@ FREE_OPTIONAL_TOPICS: tuple[Topic, ...] = tuple(
 FREE_TOPIC_BY_NAME = {t.name: t for t in FREE_TOPICS + FREE_OPTIONAL_TOPICS}
 
 
+# Start-up (lockstep), not recorded: a writer can count a reader before that reader knows the
+# writer, and what it sends meanwhile is lost to that reader (volatile). The peers' answers wait
+# for the plant's odometry, but nothing waits for the recorder: so the recorder says, latched,
+# when each of its readers has matched the writers of its flight (as the recorder sees it), and
+# the plant begins step 0 only after that (graph.handshake).
+RECORDER_READY = "recorder_ready"
+HANDSHAKE_TOPICS: tuple[Topic, ...] = (
+    Topic(RECORDER_READY, "std_msgs/msg/Header", "recorder", ("sim_node",),
+          "the recorder's readers have matched a writer on every topic its flight's nodes publish "
+          "(peers); sent once, stamp 0, frame_id 'world'; lockstep, not recorded",
+          LATCHED_QOS, handshake=False),
+)  # fmt: skip
+HANDSHAKE_TOPIC_BY_NAME = {t.name: t for t in HANDSHAKE_TOPICS}
+
+
 def topics(timing: str = "lockstep", optional: bool = False) -> tuple[Topic, ...]:
     """The contract's topics in a timing mode (``lockstep`` or ``free``), optional ones too."""
     if timing == "free":
@@ -196,7 +215,11 @@ def topics(timing: str = "lockstep", optional: bool = False) -> tuple[Topic, ...
 
 def topic(name: str, timing: str = "lockstep") -> Topic:
     """One topic of the contract in a timing mode (KeyError when it has none by that name)."""
+    if name in HANDSHAKE_TOPIC_BY_NAME:
+        return HANDSHAKE_TOPIC_BY_NAME[name]
     return (FREE_TOPIC_BY_NAME if timing == "free" else TOPIC_BY_NAME)[name]
+
+
 NODES = ("sim_node", "gait_scheduler", "reference_generator", "controller", "recorder")
 # What `tiltrotor eval` needs in a bag.
 REQUIRED_FOR_EVAL = (ODOM, REFERENCE)

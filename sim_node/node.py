@@ -122,6 +122,10 @@ class SimNode(Node):
             C.CLOCK: self.pub_clock, C.ODOM: self.pub_odom, C.ROTOR_STATE: self.pub_state,
             **({C.VEHICLE_MARKERS: self.pub_markers} if self.pub_markers else {}),
         }, self.options.startup)  # fmt: skip
+        # A recorder flies: step 0 waits for its word that its readers have matched (contract).
+        self.recorder_ready = "recorder" not in self.options.startup.peer_set
+        if not self.recorder_ready:
+            contract_subscription(self, C.RECORDER_READY, self._on_recorder_ready)
         self.inbox: dict[str, dict[int, bytes]] = {t: {} for t in WAITED}
         for topic in WAITED:
             contract_subscription(
@@ -145,6 +149,9 @@ class SimNode(Node):
         self.free_publishers = list(pub.values())
         contract_subscription(self, C.ROTOR_CMD, self.free.on_command, "free", with_info=True)
         contract_subscription(self, C.TILT_SETPOINT, self.free.on_tilt, "free", with_info=True)
+
+    def _on_recorder_ready(self, data: bytes) -> None:
+        self.recorder_ready = True
 
     def on_message(self, topic: str, data: bytes) -> None:
         try:
@@ -175,6 +182,9 @@ class SimNode(Node):
                 for name, pubs, subs in need
                 if self.count_publishers(name) < pubs or self.count_subscribers(name) < subs
             ]
+            if not getattr(self, "recorder_ready", True):
+                missing.append(f"{C.RECORDER_READY} (the recorder has not matched every writer "
+                               "of its flight yet)")  # fmt: skip
             if not missing:
                 break
             if time.monotonic() > deadline:

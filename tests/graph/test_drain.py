@@ -36,7 +36,7 @@ def test_a_topic_behind_the_odometry_is_waited_for_after_the_plant_is_gone(
     tmp_path, start_node, peer
 ):
     bag = tmp_path / "bag"
-    rec = start_node("recorder", bag=str(bag), plant_gone_s=0.3, drain_s=3.0)
+    rec = start_node("recorder", bag=str(bag), plant_gone_s=0.3, drain_s=3.0)  # (no plant waits)
     plant = rclpy.create_node("sim_node", namespace=NS, context=peer.context)
     odom = contract_publisher(plant, C.ODOM)
     tilt = contract_publisher(peer.node, C.TILT_SETPOINT)

@@ -34,9 +34,14 @@ def test_a_peer_that_discovers_the_recorder_late_still_has_every_first_message_r
     tmp_path, start_node, peer
 ):
     """One peer's discovery delayed: the gait scheduler is stopped (SIGSTOP) while the recorder
-    joins. The plant sees the recorder and begins step 0; the gait scheduler, continued, answers
-    step 0's odom before its writer has matched the recorder's reader, unless it waits for that.
-    Before the handshake the recorder lost the first set points (the bag held 999 or fewer)."""
+    joins, so the recorder cannot learn its writer. Before the handshake the plant began step 0
+    anyway and the recorder lost the first set points (the bag held 999 or fewer; 5 of 8 runs).
+    With the writers' side of the handshake alone the plant still began (the gait scheduler's
+    writer had counted the recorder's reader; that reader did not know the writer: on a loaded
+    host a bag held only the controller's first answer, and with the odometry reader made last
+    the recorder lost the first 15 odometry messages). Now the plant waits for the recorder's
+    ``recorder_ready``: no step while the gait scheduler is stopped; continued, every first
+    message is in the bag."""
     bag = tmp_path / "bag"
     for kind in ("controller", "reference_generator"):
         start_node(kind, **_flight_params(kind))
@@ -46,20 +51,28 @@ def test_a_peer_that_discovers_the_recorder_late_still_has_every_first_message_r
     contract_subscription(peer.node, C.ODOM, odoms.append)
     n = peer.node
     assert peer.spin_until(
-        lambda: n.count_publishers(C.ODOM) >= 1
-        and n.count_publishers(C.TILT_SETPOINT) >= 1
-        and n.count_publishers(C.REFERENCE) >= 1
-        and n.count_publishers(C.ROTOR_CMD) >= 1
-        and n.count_subscribers(C.ODOM) >= 4,  # three peers and this test
+        lambda: (
+            n.count_publishers(C.ODOM) >= 1
+            and n.count_publishers(C.TILT_SETPOINT) >= 1
+            and n.count_publishers(C.REFERENCE) >= 1
+            and n.count_publishers(C.ROTOR_CMD) >= 1
+            and n.count_subscribers(C.ODOM) >= 4
+        ),  # three peers and this test
         timeout=120,
     ), "the nodes did not come up"
     os.kill(gait.pid, signal.SIGSTOP)
     try:
-        recorder = start_node("recorder", bag=str(bag), plant_gone_s=0.5)
-        # The plant has what it waits for once the recorder is there: step 0 begins.
-        assert peer.spin_until(lambda: len(odoms) > 0, timeout=120), "the flight did not begin"
+        recorder = start_node("recorder", bag=str(bag), plant_gone_s=0.5, peers=FLIGHT)
+        # (a slow host only makes an early start less likely, never more)
+        assert not peer.spin_until(lambda: len(odoms) > 0, timeout=3.0), (
+            "the flight began before the recorder had matched the stopped peer's writer"
+        )
     finally:
         os.kill(gait.pid, signal.SIGCONT)
+    if not peer.spin_until(lambda: len(odoms) > 0, timeout=120):
+        recorder.send_signal(signal.SIGINT)
+        err = recorder.communicate(timeout=30)[1].decode()[-2000:]
+        pytest.fail(f"the flight did not begin; recorder: {err}")
     assert plant.wait(timeout=120) == 0, plant.stderr.read().decode()[-2000:]
     assert recorder.wait(timeout=60) == 0, recorder.stderr.read().decode()[-2000:]
     f = read_flight(bag)

@@ -125,6 +125,7 @@ class RecorderOptions:
     chunk_size: int = declared(1 << 20, "MCAP chunk size", unit="bytes", gt=0, le=1 << 30)
     spin: SpinOptions = declared(default_factory=lambda: SpinOptions(batch_period_s=PIPELINED_BATCH_S),
                                  doc="spinning")  # fmt: skip
+    startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -230,7 +231,9 @@ def from_run_config(
         "gait_scheduler": time_only,
         "reference_generator": time_only,
         "controller": ControllerOptions(startup=startup),
-        "recorder": RecorderOptions(bag=bag, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness)),
+        "recorder": RecorderOptions(
+            bag=bag, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness), startup=startup
+        ),
     }
     out = {}
     for node, (names, _) in NODES.items():

@@ -8,6 +8,13 @@ per step). A reliable message the transport dropped on a loaded host is sent aga
 writer's next heartbeat (Fast DDS: every 3 s), so a topic still behind is waited for, up to
 ``drain_s`` of silence, before an incomplete bag is finalized. On SIGINT or SIGTERM (also sent
 when its supervisor dies) it finalizes what it has.
+
+Start-up (lockstep): DDS matching is seen from each side on its own, so a writer's handshake
+(``graph.handshake``) can count this node's reader before the reader knows the writer, and what
+the writer sends meanwhile is lost to it (flight 26 of 50 on a loaded host: the bag held only
+the controller's first answer). So once each reader has matched a writer of its topic from every
+peer that publishes one (``get_publisher_count``, this side's count), the recorder says so on
+``recorder_ready`` (latched); a plant told that a recorder flies begins step 0 only after that.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ from .common import (
     Batching,
     NodeFailure,
     PlantWatch,
+    contract_publisher,
     contract_subscription,
     declare_parameters,
     run_node,
@@ -43,6 +51,8 @@ class Recorder(Node):
         super().__init__("recorder")
         p = declare_parameters(self, "recorder")
         o = options_from("recorder", p)
+        self.peers = o.startup.peer_set | {"sim_node"}
+        self.waited: list[tuple[str, Any]] = []  # (topic, reader) to match before recorder_ready
         self.plant_gone_s = o.plant_gone_s
         self.drain_s = max(o.drain_s, o.plant_gone_s)
         self.batching = Batching(p)
@@ -75,11 +85,16 @@ class Recorder(Node):
                     "free", depth=C.RECORDER_FREE_DEPTH, with_info=True, event_callbacks=events,
                 )  # fmt: skip
                 continue
-            contract_subscription(
+            sub = contract_subscription(
                 self,
                 t.name,
                 lambda data, topic=topic, read=read: self.on_message(topic, data, read),
             )
+            if t in C.TOPICS and t.publisher in self.peers:
+                self.waited.append((topic, sub))
+        if self.timing == "lockstep":
+            self.pub_ready = contract_publisher(self, C.RECORDER_READY)
+            self.ready_timer = self.create_timer(0.005, self.say_ready_once_matched)
         ns = self.get_namespace()
         self.odom_topic = C.resolve(C.ODOM, ns)
         # lockstep: one message per step on each of these (what the bag's check demands)
@@ -89,6 +104,12 @@ class Recorder(Node):
             else []
         )
         self.get_logger().info(f"recording {len(C.topics(self.timing))} topics to {self.bag.path}")
+
+    def say_ready_once_matched(self) -> None:
+        if any(sub.get_publisher_count() < 1 for _, sub in self.waited):
+            return
+        self.ready_timer.cancel()
+        self.pub_ready.publish(M.flight_start(0))
 
     def on_message(
         self,
