@@ -9,7 +9,6 @@ site_dir: site
 strict: true
 exclude_docs: |
   gen.py
-  studies/inverse/ANSWER.md
   img/overview.py
   __pycache__/
 
@@ -121,8 +120,9 @@ nav:
       - Studies beyond the paper's grid:
           - explanation/studies.md
           - "Report: reconstruction (claims)": studies/reconstruction/claims.md
-          - "Report: inverse (is there a reconstruction?)": studies/inverse/README.md
+          - "Report: inverse (is there a reconstruction?)": studies/inverse/index.md
           - "Report: inverse (the search's tables)": studies/inverse/search.md
+          - "Report: inverse (the answer in two sentences)": studies/inverse/ANSWER.md
           - "Report: sensitivity": studies/sensitivity/oat.md
           - "Report: model mismatch": studies/mismatch/oat.md
           - "Report: servo": studies/servo/oat.md
