@@ -5,7 +5,7 @@
 /tiltrotor/sim_node:
   ros__parameters:
     use_sim_time: false
-    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records: the plant then also waits for its recorder_ready; the recorder, told the peers, says it once its readers have matched their writers)
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
@@ -66,7 +66,7 @@
     batch_period_s: 0.0
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
-    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records: the plant then also waits for its recorder_ready; the recorder, told the peers, says it once its readers have matched their writers)
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
@@ -97,7 +97,7 @@
     batch_period_s: 0.0
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
-    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records: the plant then also waits for its recorder_ready; the recorder, told the peers, says it once its readers have matched their writers)
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
@@ -114,7 +114,7 @@
 /tiltrotor/controller:
   ros__parameters:
     use_sim_time: false
-    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records)
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records: the plant then also waits for its recorder_ready; the recorder, told the peers, says it once its readers have matched their writers)
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
@@ -181,6 +181,8 @@
     bag: "bags/flight"
     # finalize the bag and exit once the plant has been gone (no publisher on odom) and nothing arrived for this long [s]
     plant_gone_s: 2.0
+    # lockstep: once the plant is gone, how long (nothing arriving) to wait for every topic to catch up with its odometry before finalizing an incomplete bag [s]
+    drain_s: 10.0
     # JSON of the run configuration, stored in the bag's metadata
     run_config: ""
     # MCAP chunk size [bytes]
@@ -189,5 +191,9 @@
     batch_period_s: 0.005
     # add this to the process's nice value at start (off the lockstep's critical path: let the plant and the controller run first)
     niceness: 0
+    # comma-separated nodes of the flight (the plant is always one): the plant waits for their endpoints before step 0, and no node publishes a flight's first message before its writers have matched the readers these nodes have for them (add 'recorder' when one records: the plant then also waits for its recorder_ready; the recorder, told the peers, says it once its readers have matched their writers)
+    peers: "gait_scheduler,reference_generator,controller"
+    # wall time to wait for the peers to appear and their readers to match [s]
+    startup_timeout_s: 60.0
     # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
     timing: "lockstep"

@@ -34,7 +34,9 @@ class StartupOptions:
                           "comma-separated nodes of the flight (the plant is always one): the plant "
                           "waits for their endpoints before step 0, and no node publishes a flight's "
                           "first message before its writers have matched the readers these nodes "
-                          "have for them (add 'recorder' when one records)")  # fmt: skip
+                          "have for them (add 'recorder' when one records: the plant then also "
+                          "waits for its recorder_ready; the recorder, told the peers, says it "
+                          "once its readers have matched their writers)")  # fmt: skip
     startup_timeout_s: float = declared(
         60.0, "wall time to wait for the peers to appear and their readers to match", unit="s",
         gt=0.0,
