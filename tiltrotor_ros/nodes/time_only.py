@@ -2,7 +2,8 @@
 time only. In lockstep it answers each step's ``odom`` with its message at that stamp (and, with
 ``lookahead_steps``, the stamps ahead) and spins batched, off the lockstep's critical path.
 Free-running, it learns the flight's t = 0 from the plant's ``flight_start`` and publishes its
-message for each stamp t0 + k / rate of its own loop, ``set_point_lead_s`` before the stamp."""
+message for each stamp t0 + k / rate of its own loop, ``set_point_lead_s`` before the stamp; a
+value whose stamp has passed when the loop wakes late is skipped and counted, not sent late."""
 
 from __future__ import annotations
 
@@ -99,6 +100,7 @@ class TimeOnlyNode(Node):
             return
         self.t0_ns = t0
         self.next_k = 0
+        self.skipped = 0  # values not sent because their stamp had passed when the loop woke
         wake_ns = max(self.period_ns, self.lead_ns // 2)
         clock = LoopClock(wake_ns / 1e9, warn=self.get_logger().warning,
                           name=f"{self.NAME} loop")  # fmt: skip
@@ -118,7 +120,11 @@ class TimeOnlyNode(Node):
                 self.loops[0].clock = None  # past the flight's last step
             return
         self.gate.wait()  # a flight's first message: only once every reader of it is matched
-        for k in range(self.next_k, last + 1):
+        # Late (stopped, starved): values whose stamp has passed are skipped, never sent in a
+        # burst of stale set points; the consumer's age check sees the gap.
+        first = max(self.next_k, -(-(host_ns() - self.t0_ns) // self.period_ns))
+        self.skipped += first - self.next_k
+        for k in range(first, last + 1):
             offset = k * self.period_ns
             self.pub.publish(self.message(self.t0_ns + offset, offset / 1e9))
         self.next_k = last + 1
@@ -127,6 +133,9 @@ class TimeOnlyNode(Node):
         pass
 
     def close(self) -> None:
+        if getattr(self, "skipped", 0):
+            self.get_logger().info(f"{self.skipped} values skipped: their stamps had passed "
+                                   "when the loop woke")  # fmt: skip
         wait_acked([self.pub])
 
     def spin(self) -> int:
