@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from .pages import shell_blocks, tutorials
-from .tutorial import DOCS_DOMAIN, run_page, scratch
+from .tutorial import run_page, scratch
 
 # Per tutorial: files the page makes, and text its commands print (what the page's text blocks show).
 EXPECT: dict[str, tuple[list[str], list[str]]] = {
@@ -74,4 +74,6 @@ def test_the_tutorial_runs_as_written(page: str, tmp_path: Path, domain: int):
         assert (tmp_path / f).exists(), (f, tail)
     for t in texts:
         assert t in ran.output, (t, tail)
-    assert DOCS_DOMAIN not in ran.output
+    # (No check that "ROS_DOMAIN_ID=42" is absent from the output: run_page replaced the page's
+    # domain with the test's, and `fly` leases a free domain of its own, which may be 42; a full
+    # run failed on exactly that.)
