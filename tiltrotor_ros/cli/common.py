@@ -122,6 +122,26 @@ def add_run_flags(ap: argparse.ArgumentParser) -> None:
                 g.add_argument(leaf.flag, **_flag_kwargs(leaf))
 
 
+def add_study_execution_flags(ap: argparse.ArgumentParser) -> None:
+    """Where a study's runs go and how (``sweep`` and ``fit``): --out, --workers, --scheduler,
+    --connect-timeout, --batch."""
+    ap.add_argument("--out", metavar="DIR", default=None,
+                    help="output folder (default out/studies/NAME)")  # fmt: skip
+    ap.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                    help="local worker processes (default: all cores)")  # fmt: skip
+    ap.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                    help="run on the Dask cluster of this scheduler instead")  # fmt: skip
+    ap.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
+                    help="seconds to wait for the scheduler (default 10)")  # fmt: skip
+    ap.add_argument("--batch", type=positive_int, default=None, metavar="N",
+                    help="runs per batch (default: ~1e6 simulated steps, >= 4 batches per worker)")  # fmt: skip
+
+
+def check_execution_flags(args: argparse.Namespace) -> None:
+    if args.scheduler is not None and args.workers is not None:
+        raise CliError("--workers is for local processes; a Dask cluster brings its own workers")
+
+
 def _flag_names() -> dict[str, str]:
     """{"RunConfig.period_s": "--period", "ControllerConfig.kp": "--kp", ...}: how the declared
     fields' validation names a value, and the flag that sets it."""

@@ -14,7 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from .commands import help_of
-from .common import CliError, one_line, positive_float, positive_int, print_json
+from .common import (
+    CliError,
+    add_study_execution_flags,
+    check_execution_flags,
+    one_line,
+    print_json,
+)
 
 HELP = help_of("fit")
 
@@ -29,16 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "flown again; a larger [search] budget continues the same search.",
     )  # fmt: skip
     ap.add_argument("study", metavar="SPEC.toml", help='the study file (sampling = "search")')
-    ap.add_argument("--out", metavar="DIR", default=None,
-                    help="output folder (default out/studies/NAME)")  # fmt: skip
-    ap.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                    help="local worker processes (default: all cores)")  # fmt: skip
-    ap.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
-                    help="run on the Dask cluster of this scheduler instead")  # fmt: skip
-    ap.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
-                    help="seconds to wait for the scheduler (default 10)")  # fmt: skip
-    ap.add_argument("--batch", type=positive_int, default=None, metavar="N",
-                    help="runs per batch (default: ~1e6 simulated steps, >= 4 batches per worker)")  # fmt: skip
+    add_study_execution_flags(ap)
     ap.add_argument("--dry-run", action="store_true",
                     help="print the search's size (with --json: one JSON object) and stop")  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -74,8 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from ..studies.spec import load_study
     from .progress import clock
 
-    if args.scheduler is not None and args.workers is not None:
-        raise CliError("--workers is for local processes; a Dask cluster brings its own workers")
+    check_execution_flags(args)
     try:
         study = load_study(args.study)
         if study.sampling != "search":

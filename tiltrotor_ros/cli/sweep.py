@@ -13,7 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from .commands import help_of
-from .common import CliError, one_line, positive_float, positive_int, print_json
+from .common import (
+    CliError,
+    add_study_execution_flags,
+    check_execution_flags,
+    one_line,
+    print_json,
+)
 
 NOTE_EVERY_S = 15.0  # progress lines when stderr is not a terminal
 HELP = help_of("sweep")
@@ -29,16 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "'tiltrotor_ros[sweep]').",
     )  # fmt: skip
     ap.add_argument("study", metavar="SPEC.toml", help="the study file")
-    ap.add_argument("--out", metavar="DIR", default=None,
-                    help="output folder (default out/studies/NAME)")  # fmt: skip
-    ap.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                    help="local worker processes (default: all cores)")  # fmt: skip
-    ap.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
-                    help="run on the Dask cluster of this scheduler instead")  # fmt: skip
-    ap.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
-                    help="seconds to wait for the scheduler (default 10)")  # fmt: skip
-    ap.add_argument("--batch", type=positive_int, default=None, metavar="N",
-                    help="runs per batch (default: ~1e6 simulated steps, >= 4 batches per worker)")  # fmt: skip
+    add_study_execution_flags(ap)
     ap.add_argument("--dry-run", action="store_true",
                     help="print what would run (with --json: one JSON object) and stop")  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -74,8 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from ..studies.spec import load_study
     from .progress import Activity, clock, wanted
 
-    if args.scheduler is not None and args.workers is not None:
-        raise CliError("--workers is for local processes; a Dask cluster brings its own workers")
+    check_execution_flags(args)
     try:
         study = load_study(args.study)
         if study.sampling == "search":

@@ -399,25 +399,17 @@ def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Pa
             result.evaluation = evaluate_free(bag, cfg.sup_start_s, cfg.limits)
             result.steps = result.evaluation["steps"]
         except BagError as exc:
-            result.message = (result.message + "; " if result.message else "") + str(exc)
-            if result.status == "ok":
-                result.status = "failed"
+            _bag_failed(result, exc)
             return
-        if result.status == "ok" and result.evaluation.get("status") == "diverged":
-            result.status = "diverged"
-            d = result.evaluation.get("divergence") or {}
-            result.message = (
-                f"diverged at t = {d.get('t_s', float('nan')):.3f} s: {d.get('reason', '')}"
-            )
+        if result.status == "ok":
+            _mark_if_diverged(result)
         return
     try:
         flight = read_flight(bag)
         result.evaluation = evaluate(flight, cfg.sup_start_s, cfg.limits)
         result.steps = result.evaluation["steps"]
     except BagError as exc:
-        result.message = (result.message + "; " if result.message else "") + str(exc)
-        if result.status == "ok":
-            result.status = "failed"
+        _bag_failed(result, exc)
         return
     if result.status != "ok":
         return
@@ -429,7 +421,20 @@ def _finish_bag(result: FlightResult, bag: Path, cfg: RunConfig, params_file: Pa
             ", ".join(f"{t} {n}" for t, n in sorted(short.items()))
             or f"{result.steps} steps of odom"
         )
-    elif result.evaluation.get("status") == "diverged":
+    else:
+        _mark_if_diverged(result)
+
+
+def _bag_failed(result: FlightResult, exc: Exception) -> None:
+    """The bag could not be read: say why, and a flight that was ok has failed."""
+    result.message = (result.message + "; " if result.message else "") + str(exc)
+    if result.status == "ok":
+        result.status = "failed"
+
+
+def _mark_if_diverged(result: FlightResult) -> None:
+    """An evaluation that found a divergence makes the flight's status and message say so."""
+    if result.evaluation.get("status") == "diverged":
         result.status = "diverged"
         d = result.evaluation.get("divergence") or {}
         result.message = (
