@@ -40,7 +40,18 @@ case "$task" in
         setup "test,ros"
         "$VENV/bin/python" -m ruff check .
         "$VENV/bin/lint-imports" --no-cache
-        "$VENV/bin/python" -m pytest "$@"
+        # Two parts: everything on every core (a test file per worker at a time: its fixtures
+        # are built once), then the tests judged by wall-clock timing alone (marker "serial"),
+        # so that no other test's load decides them. Exit 5 = that part selected no test.
+        rc=0
+        "$VENV/bin/python" -m pytest -n "${TILTROTOR_TEST_WORKERS:-auto}" --dist loadfile \
+            -m "not serial" "$@" || rc=$?
+        [ "$rc" -eq 5 ] && rc=0
+        rc2=0
+        "$VENV/bin/python" -m pytest -m serial "$@" || rc2=$?
+        [ "$rc2" -eq 5 ] && rc2=0
+        [ "$rc" -ne 0 ] && exit "$rc"
+        exit "$rc2"
         ;;
     bench)
         if [ $# -gt 0 ]; then

@@ -39,6 +39,7 @@
 
   <!-- the test extra; ament_index_python and rosidl_parser are imported by tests -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-matplotlib</test_depend>
   <test_depend>python3-ruff-pip</test_depend>

@@ -223,9 +223,9 @@ def bench_many(args: argparse.Namespace) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument(
-        "what", nargs="*", default=["read", "startup", "many"], choices=["read", "startup", "many"]
-    )
+    parts = ("read", "startup", "many")
+    # (argparse checks a nargs="*" default against choices as one value; so no choices= here)
+    ap.add_argument("what", nargs="*", help=f"what to measure: {', '.join(parts)} (default: all)")
     ap.add_argument("--bag", help="the bag to read (default: a new 90 s engine bag)")
     ap.add_argument(
         "--duration", type=float, default=90.0, help="seconds of the bag made (default 90)"
@@ -235,7 +235,10 @@ def main() -> None:
     ap.add_argument("--no-old", action="store_true", help="skip the old per-message path (~30 s)")
     ap.add_argument("--no-rosbags", action="store_true", help="skip rosbags")
     args = ap.parse_args()
-    for what in args.what:
+    unknown = [w for w in args.what if w not in parts]
+    if unknown:
+        ap.error(f"unknown part {', '.join(unknown)}: choose from {', '.join(parts)}")
+    for what in args.what or parts:
         res = {"read": bench_read, "startup": bench_startup, "many": bench_many}[what](args)
         print(json.dumps({what: res}), flush=True)
 

@@ -10,7 +10,9 @@ incomplete bag). ``--stress`` loads every core with a stress process for the who
 (``stress-ng --cpu N`` when installed, else N Python busy loops), as the ROS 2 real-time working
 group measures. Prints per layout: flights, failures (with their messages), and the wall time of
 a flight from ``fly()`` to its result (p50, max) and the start-up part of it (``fly()`` until the
-plant's first step). Figures, not a test.
+plant's first step); after the series, what it left behind (the soak test's checks, at length):
+processes still running of the nodes it started, domain locks still held, tiltrotor temporary
+files. Figures, not a test.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from pathlib import Path
 
 from tiltrotor_ros.engine import RunConfig
 from tiltrotor_ros.orchestrate import fly
+from tiltrotor_ros.orchestrate.domains import LOCK_DIR, held
 from tiltrotor_ros.orchestrate.flight import LAYOUTS
 
 
@@ -62,6 +65,23 @@ class Stress:
             p.wait()
 
 
+def _tiltrotor_temp() -> set[str]:
+    return {n for n in os.listdir(tempfile.gettempdir())
+            if n.startswith("tiltrotor") and n != LOCK_DIR.name}  # fmt: skip
+
+
+def _alive(pids: list[int]) -> list[int]:
+    out = []
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                if f.read().rsplit(")", 1)[1].split()[0] != "Z":
+                    out.append(pid)
+        except (OSError, IndexError):
+            pass
+    return out
+
+
 def series(layout: str, args: argparse.Namespace) -> dict:
     cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=args.duration,
                     sup_start_s=0.0)  # fmt: skip
@@ -69,6 +89,9 @@ def series(layout: str, args: argparse.Namespace) -> dict:
     walls: list[float] = []
     starts: list[float] = []
     extra = {"timing": args.timing} if args.timing != "lockstep" else {}
+    pids: list[int] = []
+    domains: set[int] = set()
+    temp_before = _tiltrotor_temp()
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.flights):
             began = time.monotonic()
@@ -77,7 +100,9 @@ def series(layout: str, args: argparse.Namespace) -> dict:
             def progress(t: float, total: float, first: dict[str, float] = first) -> None:
                 first.setdefault("t", time.monotonic())
 
-            r = fly(cfg, Path(tmp) / f"f{i}", layout=layout, progress=progress, **extra)
+            r = fly(cfg, Path(tmp) / f"f{i}", layout=layout, progress=progress,
+                    on_started=lambda p: pids.extend(c.pid for c in p.values()), **extra)  # fmt: skip
+            domains.add(r.domain_id)
             walls.append(time.monotonic() - began)
             if "t" in first:
                 starts.append(first["t"] - began)
@@ -106,6 +131,11 @@ def series(layout: str, args: argparse.Namespace) -> dict:
         # fly() until the plant's first simulated second is done: start-up plus one second
         "to_first_progress_s_p50": q(starts, 0.5),
         "to_first_progress_s_max": round(max(starts), 2) if starts else None,
+        "left_behind": {
+            "processes": _alive(pids),
+            "domain_locks_held": held(domains),
+            "temp_files": sorted(_tiltrotor_temp() - temp_before),
+        },
     }
 
 
@@ -154,7 +184,10 @@ def main() -> int:
               f"{r['to_first_progress_s_max']} s")  # fmt: skip
         for m in r["failure_messages"]:
             print(f"    {m}")
-    return 0 if all(r["failures"] == 0 for r in results) else 1
+        left = r["left_behind"]
+        print("    left behind: " + (", ".join(f"{k} {v}" for k, v in left.items() if v) or "nothing"))
+    clean = all(r["failures"] == 0 and not any(r["left_behind"].values()) for r in results)
+    return 0 if clean else 1
 
 
 if __name__ == "__main__":

@@ -79,3 +79,65 @@ def test_an_unknown_node_is_refused_in_one_line(tmp_path, domain):
     proc = _start_container(tmp_path, domain, "controller,plant")
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "unknown plant" in err and "Traceback" not in err
+
+
+
+def test_the_recorder_sees_the_plant_before_the_container_removes_it(monkeypatch):
+    """Reported: a 0.3 s container flight took 10 s longer than a process one. The recorder
+    watches the graph from a 1 s timer that the shared executor had not served during so short a
+    flight; it took the flight for one whose plant never showed and waited its whole ``drain_s``.
+    The container now has it look before the plant goes (no timer runs here: fakes)."""
+    from tiltrotor_ros.composition import container
+    from tiltrotor_ros.nodes.common import PlantWatch
+
+    alive = {"plant": True}
+    seen_at_removal = []
+
+    class Graph:  # the recorder's view of the graph: a publisher on odom while the plant lives
+        def count_publishers(self, topic):
+            return int(alive["plant"])
+
+        def get_logger(self):
+            return type("L", (), {"info": lambda self, m: None})()
+
+    class Recorder:
+        def __init__(self):
+            self.watch = PlantWatch(Graph(), period_s=0)  # its timer never fires here
+
+        def get_name(self):
+            return "recorder"
+
+        def done(self):
+            self.watch.check()
+            return True
+
+    recorder = Recorder()
+
+    class Plant:
+        timing = "lockstep"
+
+        def get_name(self):
+            return "sim_node"
+
+        def fly(self):
+            return 0
+
+        def close(self):
+            pass
+
+        def destroy_node(self):
+            seen_at_removal.append(recorder.watch.seen)
+            alive["plant"] = False
+
+    class Executor:
+        def remove_node(self, node):
+            pass
+
+    plant = Plant()
+    for n in (plant, recorder):
+        n.executor = Executor()
+    monkeypatch.setattr(container, "stop_once_on_sigterm", lambda: None)
+    monkeypatch.setattr(container.rclpy, "ok", lambda: True)
+    assert container.spin([recorder, plant]) == 0
+    assert seen_at_removal == [True]
+    assert recorder.watch.gone_at is not None  # and then saw it go: no drain_s to wait

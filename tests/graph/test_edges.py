@@ -34,6 +34,7 @@ def _children(pid: int) -> list[int]:
     return [int(p) for p in out.split()]
 
 
+@pytest.mark.serial  # "within 2 s": a wall-clock limit, judged with no other test's load
 def test_kill_9_of_fly_ends_every_node_within_2_s_and_finalizes_the_bag(tmp_path):
     """Reported: the plant died, the other four ran on (a recorder for 15 minutes) and the bag
     was left unfinalized ("Expected MCAP magic")."""

@@ -86,13 +86,13 @@ def test_the_unoptimized_graph_records_the_same_bytes(flight, tmp_path):
     first built) records, message for message, what the optimized default recorded."""
     bag, _ = flight
     plain = tmp_path / "plain"
-    out = cli("fly", *FLAGS, "--duration", "2", "--sup-start", "1", "--bag", str(plain),
+    out = cli("fly", *FLAGS, "--duration", "1", "--sup-start", "0.5", "--bag", str(plain),
               "--executor", "single", "--no-pipeline", "--json")  # fmt: skip
     assert out.returncode == 0, out.stderr
     fast, slow = _messages(bag), _messages(plain)
     assert set(fast) == set(slow) and len(slow) == len(C.TOPICS)
     for topic, msgs in slow.items():
-        assert len(msgs) == 2000, topic
+        assert len(msgs) == 1000, topic  # 20 lookaheads: what the pipeline changes, well past
         assert all(fast[topic][stamp] == data for stamp, data in msgs.items()), topic
 
 

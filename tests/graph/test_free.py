@@ -37,7 +37,7 @@ from tiltrotor_ros.graph.parameters import from_run_config
 from tiltrotor_ros.nodes.common import contract_subscription
 from tiltrotor_ros.orchestrate import fly
 
-pytestmark = pytest.mark.graph
+pytestmark = [pytest.mark.graph, pytest.mark.serial]
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "bags" / "sample_trot_line_3s"
 FLIGHT = ["gait_scheduler", "reference_generator", "controller", "recorder"]

@@ -1,9 +1,9 @@
-"""A soak: 20 short flights in a row and 3 at once leave no process, held domain lock or
-temporary file behind."""
+"""A soak: short flights in a row and 3 at once leave no process, held domain lock or temporary
+file behind. (Long series, 100 flights per layout idle and loaded, are ``bench/startup.py``'s,
+which makes the same checks; a leak shows from the first flights on.)"""
 
 from __future__ import annotations
 
-import fcntl
 import os
 import subprocess
 import tempfile
@@ -13,10 +13,11 @@ import pytest
 
 from tiltrotor_ros.config import RunConfig
 from tiltrotor_ros.orchestrate import fly
-from tiltrotor_ros.orchestrate.domains import LOCK_DIR
+from tiltrotor_ros.orchestrate.domains import LOCK_DIR, held
 
-pytestmark = pytest.mark.graph
+pytestmark = [pytest.mark.graph, pytest.mark.serial]
 CFG = RunConfig(gait="walk", reference="line", duration_s=0.3)
+IN_A_ROW = 3
 
 
 def _tiltrotor_temp() -> set[str]:
@@ -27,34 +28,18 @@ def _tiltrotor_temp() -> set[str]:
     }
 
 
-def _held_locks(domains: set[int]) -> list[str]:
-    """The lock files of ``domains`` someone still holds (other flights on the machine may hold
-    other domains meanwhile)."""
-    held = []
-    for f in (LOCK_DIR / f"{d}.lock" for d in domains):
-        fd = os.open(f, os.O_RDWR)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            fcntl.flock(fd, fcntl.LOCK_UN)
-        except OSError:
-            held.append(f.name)
-        finally:
-            os.close(fd)
-    return held
-
-
 def _children() -> list[str]:
     return subprocess.run(
         ["pgrep", "-P", str(os.getpid())], capture_output=True, text=True
     ).stdout.split()
 
 
-def test_twenty_in_a_row_and_three_at_once_leave_nothing_behind(tmp_path, monkeypatch):
+def test_flights_in_a_row_and_three_at_once_leave_nothing_behind(tmp_path, monkeypatch):
     monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "log"))
     temp_before = _tiltrotor_temp()
     pids: list[int] = []
     domains: set[int] = set()
-    for i in range(20):
+    for i in range(IN_A_ROW):
         r = fly(
             CFG, tmp_path / f"seq{i}", on_started=lambda p: pids.extend(c.pid for c in p.values())
         )
@@ -75,7 +60,7 @@ def test_twenty_in_a_row_and_three_at_once_leave_nothing_behind(tmp_path, monkey
     for t in threads:
         t.join(timeout=300)
     assert results == {0: "ok", 1: "ok", 2: "ok"}
-    assert len(pids) == 23 * 5
+    assert len(pids) == (IN_A_ROW + 3) * 5
     assert not _children()  # every node was our child: none is left, not even a zombie
-    assert not _held_locks(domains)
+    assert not held(domains)
     assert _tiltrotor_temp() <= temp_before

@@ -157,3 +157,75 @@ def test_overwrite_replaces_bags_only(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(FlightError, match="not a directory"):
         prepare_bag(tmp_path / "file", overwrite=True)
+
+
+HANGS = textwrap.dedent("""
+    import signal, time
+    from tiltrotor_ros.graph import stacks, status
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    stacks.enable_stack_dumps()
+    def hang_here():
+        print("ready", flush=True)
+        time.sleep(120)
+    hang_here()
+""")
+
+
+def test_a_child_killed_for_not_stopping_is_asked_for_its_stacks_first(tmp_path):
+    """Reported (CI, three flights at once): a controller SIGKILLed after 120 s of staged stop
+    had logged nothing, so nobody could say where it hung."""
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        c = sup.start("hangs", [*CHILD, HANGS])
+        assert wait_until(lambda: "ready" in c.log_path.read_text() and
+                          "stack_dumps" in c.reports, 60)  # fmt: skip
+        codes = sup.stop([["hangs"]], grace=(0.3, 0.3))
+    assert codes["hangs"] == -signal.SIGKILL
+    text = c.describe_exit()
+    assert "its main thread was in hang_here (<string>:" in text and "< <module>" in text, text
+    assert "File" in c.log_path.read_text()  # the whole dump is in the log
+
+
+@pytest.mark.parametrize("hold_gil", [False, True])
+def test_a_teardown_that_hangs_ends_the_process_with_its_stack_in_the_log(tmp_path, hold_gil):
+    """``exit_if_stuck``: a hang after the node's work exits with the node's code (a watchdog
+    thread) or, when the hang holds the GIL so that no Python thread runs, with status 1
+    (faulthandler's thread); either way every thread's stack is on stderr."""
+    hang = "ctypes.PyDLL(None).sleep(60)" if hold_gil else "time.sleep(60)"
+    prog = textwrap.dedent(f"""
+        import ctypes, time
+        from tiltrotor_ros.graph import stacks
+        stacks.exit_if_stuck(0.3, 7, "a test's teardown", backstop_s=0.5)
+        def teardown_that_hangs():
+            {hang}
+        teardown_that_hangs()
+    """)
+    r = subprocess.run([*CHILD, prog], capture_output=True, text=True, timeout=50)
+    assert "teardown_that_hangs" in r.stderr, r.stderr
+    if hold_gil:
+        assert r.returncode == 1 and "Timeout" in r.stderr, (r.returncode, r.stderr)
+    else:
+        assert r.returncode == 7, (r.returncode, r.stderr)
+        assert "[WARN] a test's teardown has not ended after 0.3 s" in r.stderr
+
+
+def test_a_node_answers_the_stack_signal_and_says_so_to_its_supervisor(tmp_path):
+    """The nodes' main (``run_nodes``) enables the dumps: a report the supervisor relies on."""
+    prog = textwrap.dedent("""
+        import time
+        from tiltrotor_ros.nodes import common
+        common.rclpy = None  # no ROS needed to reach the first line of run_nodes' set-up
+        try:
+            common.run_nodes({})
+        except AttributeError:
+            pass
+        print("ready", flush=True)
+        time.sleep(60)
+    """)
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        c = sup.start("node", [*CHILD, prog])
+        assert wait_until(lambda: "ready" in c.log_path.read_text(), 60)
+        assert c.reports.get("stack_dumps", {}).get("signal") == int(signal.SIGUSR1)
+        os.kill(c.pid, signal.SIGUSR1)
+        assert wait_until(lambda: "in <module>" in c.log_path.read_text(), 10)
+        assert c.returncode is None  # a dump, not a death

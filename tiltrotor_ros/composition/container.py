@@ -74,6 +74,7 @@ def spin(nodes: list[Node]) -> int:
     if plant is not None:
         code = plant.fly()
         plant.close()
+        _seen_by(recorder)
         executor.remove_node(plant)
         plant.destroy_node()  # the plant is gone: the others notice, as across processes
         nodes.remove(plant)
@@ -84,6 +85,14 @@ def spin(nodes: list[Node]) -> int:
             break
         executor.spin_once(timeout_sec=0.1)
     return code
+
+
+def _seen_by(recorder: Node | None) -> None:
+    """Let the recorder see the plant on the graph before it goes: a flight shorter than the
+    recorder's watch period would otherwise be taken for one whose plant never showed, and its
+    bag finalized only after ``drain_s`` (reported: a 0.3 s container flight took 10 s more)."""
+    if recorder is not None:
+        recorder.watch.check()
 
 
 def _spin_free(nodes: list[Node], plant: Node | None, recorder: Node | None) -> int:
@@ -98,6 +107,7 @@ def _spin_free(nodes: list[Node], plant: Node | None, recorder: Node | None) -> 
         plant.free.announce()
         runner.run(until=lambda: plant.free.done)
         plant.close()
+        _seen_by(recorder)
         executor.remove_node(plant)
         plant.destroy_node()  # the plant is gone: the others notice, as across processes
         nodes.remove(plant)

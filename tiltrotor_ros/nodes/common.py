@@ -20,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from msgs_schema import contract as C
 from msgs_schema.contract import Qos
 
-from ..graph import resources, status
+from ..graph import resources, stacks, status
 from ..graph.handshake import HandshakeTimeout, MatchGate, Writer, expected_readers
 from ..graph.lookahead import Lookahead
 from ..graph.parameters import NODE_PARAMS, StartupOptions
@@ -170,6 +170,7 @@ def run_nodes(
     failure names its node; exit codes as ``run_node``'s. ``factories`` may be a function that
     gives them once rclpy is up (to read a parameter first)."""
     status.die_with_parent()
+    stacks.enable_stack_dumps()  # kill -USR1 <pid>: every thread's stack in the log
     ros_env_defaults()
     try:
         rclpy.init(args=args if args is not None else sys.argv)
@@ -215,6 +216,9 @@ def run_nodes(
         code = EXIT_FAILURE
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
+    except BaseException:  # a bug: its traceback follows the shutdown
+        code = EXIT_FAILURE
+        raise
     finally:
         # Shutting down: a second SIGINT or SIGTERM (a user's second Ctrl-C, the supervisor's
         # staged stop, the parent-death signal) must not interrupt a recorder finalizing its bag.
@@ -223,6 +227,11 @@ def run_nodes(
             close = getattr(node, "close", None)
             if close:
                 close()
+        # The nodes' own work is done (bags closed, publications acknowledged); what is left
+        # holds no data and must not hang the process (reported: a controller not exiting for
+        # 120 s after its flight): bounded, with every thread's stack in the log if it does.
+        stacks.exit_if_stuck(stacks.TEARDOWN_LIMIT_S, code, "the middleware's teardown")
+        for node in reversed(nodes):
             with contextlib.suppress(Exception):  # already destroyed by the spin
                 node.destroy_node()
         rclpy.try_shutdown()

@@ -49,3 +49,22 @@ class DomainLease:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
+
+
+def held(domains: set[int]) -> list[int]:
+    """Which of ``domains`` someone holds now (their lock is taken): after a flight, none of its
+    own should be (a leak check; other flights on the machine may hold other domains)."""
+    out = []
+    for d in sorted(domains):
+        path = LOCK_DIR / f"{d}.lock"
+        if not path.exists():
+            continue
+        fd = os.open(path, os.O_RDWR)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+        except OSError:
+            out.append(d)
+        finally:
+            os.close(fd)
+    return out

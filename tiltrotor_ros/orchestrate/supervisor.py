@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..graph.stacks import DUMP_SIGNAL, main_thread_frames
 from ..graph.status import PARENT_PID, STATUS_FD
 
 # The staged stop: SIGINT, then SIGTERM, then SIGKILL. Each stage gives a child at least its
@@ -28,6 +29,7 @@ from ..graph.status import PARENT_PID, STATUS_FD
 STOP_GRACE_S = (5.0, 3.0)  # after SIGINT, then after SIGTERM
 STOP_PATIENCE_S = 60.0
 STALL_S = 1.0
+DUMP_WAIT_S = 1.0  # how long a child asked for its stacks before SIGKILL is given to write them
 LOG_TAIL_BYTES = 64 * 1024
 
 
@@ -62,6 +64,9 @@ class Child:
             text += (f" after it did not stop on {steps} "
                      + ("(its CPU time had stopped growing: stuck, not slow)" if idle else
                         f"(still working: more than {STOP_PATIENCE_S:g} s per stage)"))  # fmt: skip
+            where = main_thread_frames(self.log_path)
+            if where:
+                text += f"; its main thread was in {where} (every thread's stack: its log)"
         return text
 
     def last_problem(self) -> str:
@@ -198,6 +203,8 @@ def _stop(children: list[Child], grace: tuple[float, float],
         running = [c for c in children if c.proc.poll() is None]
         if not running:
             return
+        if sig == signal.SIGKILL:
+            _ask_for_stacks(running)
         for c in running:
             with contextlib.suppress(ProcessLookupError):
                 if sig != signal.SIGKILL:
@@ -229,6 +236,29 @@ def _stop(children: list[Child], grace: tuple[float, float],
                 c.stop_story.append(
                     (signal.Signals(sig).name, time.monotonic() - start, busy[c.pid])
                 )
+
+
+def _ask_for_stacks(children: list[Child]) -> None:
+    """Before a SIGKILL: children that can (status report ``stack_dumps``) write every thread's
+    stack to their logs; wait until each log has grown and stopped growing, at most
+    ``DUMP_WAIT_S``."""
+    asked: dict[str, tuple[Child, int, int]] = {}  # name: (child, size before, size last seen)
+    for c in children:
+        if "stack_dumps" in c.reports and c.proc.poll() is None:
+            with contextlib.suppress(OSError):
+                size = c.log_path.stat().st_size
+                os.kill(c.pid, DUMP_SIGNAL)
+                asked[c.name] = (c, size, size)
+    end = time.monotonic() + DUMP_WAIT_S
+    while asked and time.monotonic() < end:
+        time.sleep(0.05)
+        for name, (c, before, seen) in list(asked.items()):
+            with contextlib.suppress(OSError):
+                now = c.log_path.stat().st_size
+                if now > before and now == seen:
+                    del asked[name]
+                else:
+                    asked[name] = (c, before, now)
 
 
 def wait_until(condition: Callable[[], bool], timeout: float, period: float = 0.05) -> bool:
