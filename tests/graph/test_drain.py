@@ -62,3 +62,43 @@ def test_a_topic_behind_the_odometry_is_waited_for_after_the_plant_is_gone(
     # the topics this fake flight never published are what the bag lacks, and it says so
     assert "finalizing an incomplete bag after 3 s without messages" in err, err[-2000:]
     assert "rotor_cmd 0" in err
+
+
+def test_fly_stops_the_peers_only_once_the_recorder_has_finished(tmp_path, monkeypatch):
+    """Reported (bench/startup.py, stress-ng on both cores, flight 66 of 100): the bag was 191
+    tilt set points and references short. ``fly`` had stopped the peers as soon as the plant
+    was gone; they waited their 4.5 s for the recorder's acknowledgements, which the loaded
+    recorder had not sent, and left with the rest. The peers must outlive the recorder's
+    finish: here the recorder takes 3 s after the plant is gone, and every peer must still be
+    running when it exits."""
+    import threading
+
+    from tiltrotor_ros.config import RunConfig
+    from tiltrotor_ros.orchestrate import fly
+    from tiltrotor_ros.orchestrate import flight as F
+
+    monkeypatch.setattr(F, "PLANT_GONE_S", 3.0)
+    exited: dict[str, float] = {}
+    procs: dict = {}
+
+    def watch() -> None:
+        while len(exited) < 5:
+            for name, p in list(procs.items()):
+                if name not in exited and p.poll() is not None:
+                    exited[name] = time.monotonic()
+            time.sleep(0.01)
+
+    poller = threading.Thread(target=watch, daemon=True)
+
+    def started(p: dict) -> None:
+        procs.update(p)
+        poller.start()
+
+    r = fly(RunConfig(gait="walk", reference="line", duration_s=0.3), tmp_path / "bag",
+            on_started=started)  # fmt: skip
+    poller.join(timeout=30)
+    assert r.status == "ok", r.message
+    assert set(exited) == {"sim_node", "recorder", "controller", "gait_scheduler",
+                           "reference_generator"}  # fmt: skip
+    for peer in ("controller", "gait_scheduler", "reference_generator"):
+        assert exited[peer] > exited["recorder"], (peer, exited)

@@ -289,10 +289,14 @@ def fly(
             if layout == CONTAINER:  # it finishes its recorder itself
                 codes = sup.stop([[CONTAINER]])
             else:
-                codes = sup.stop(STOP_ORDER[:2])  # the peers first, while the recorder still acks
+                codes = sup.stop(STOP_ORDER[:1])  # the plant: gone already, unless it failed
                 if not failure:
+                    # The peers keep serving until the recorder has it all: a peer stopped
+                    # earlier takes with it what the recorder has not acknowledged yet
+                    # (reported, stress-ng on both cores: a bag 191 set points and references
+                    # short, the peers gone after their 4.5 s wait for acknowledgements).
                     _wait_for_recorder(sup, bag)
-                codes.update(sup.stop(STOP_ORDER[2:]))
+                codes.update(sup.stop(STOP_ORDER[1:]))
             sim["ended"] = sim["ended"] or time.monotonic()
             if not failure:
                 failure = "; ".join(f"{n} {sup.children[n].describe_exit()}: "
