@@ -74,8 +74,8 @@ def test_fly_stops_the_peers_only_once_the_recorder_has_finished(tmp_path, monke
     import threading
 
     from tiltrotor_ros.config import RunConfig
-    from tiltrotor_ros.orchestrate import fly
     from tiltrotor_ros.orchestrate import flight as F
+    from tiltrotor_ros.orchestrate import fly
 
     monkeypatch.setattr(F, "PLANT_GONE_S", 3.0)
     exited: dict[str, float] = {}
