@@ -229,3 +229,17 @@ def test_a_node_answers_the_stack_signal_and_says_so_to_its_supervisor(tmp_path)
         os.kill(c.pid, signal.SIGUSR1)
         assert wait_until(lambda: "in <module>" in c.log_path.read_text(), 10)
         assert c.returncode is None  # a dump, not a death
+
+
+def test_a_cancelled_teardown_watchdog_ends_nothing():
+    """``run_nodes`` cancels it when it returns in a process no supervisor started (a script
+    that calls a node's ``main()`` goes on)."""
+    prog = textwrap.dedent("""
+        import time
+        from tiltrotor_ros.graph import stacks
+        stacks.exit_if_stuck(0.3, 7, backstop_s=0.5)()
+        time.sleep(1.5)
+        print("still here", flush=True)
+    """)
+    r = subprocess.run([*CHILD, prog], capture_output=True, text=True, timeout=50)
+    assert r.returncode == 0 and "still here" in r.stdout, (r.returncode, r.stderr)

@@ -13,7 +13,10 @@ it was. Two things make that both visible and bounded:
   interpreter's exit, which hold no data. If they have not ended the process ``limit_s`` later it
   logs a warning with every thread's stack and exits with the node's own ``code``. A watchdog
   thread does that; should the hang hold the GIL so that no Python thread runs, faulthandler's
-  own thread dumps the stacks ``BACKSTOP_S`` later and exits with status 1.
+  own thread dumps the stacks ``BACKSTOP_S`` later and exits with status 1. A node started by
+  a supervisor keeps it armed through the interpreter's exit (the process is the node's alone);
+  one run any other way (``ros2 run``, ``main()`` called from a script) has it cancelled when
+  ``run_nodes`` returns, so that a script calling it is never ended by it.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import re
 import signal
 import sys
 import threading
-import time
+from collections.abc import Callable
 from pathlib import Path
 
 from . import status
@@ -46,13 +49,15 @@ def enable_stack_dumps() -> None:
 
 
 def exit_if_stuck(limit_s: float, code: int, what: str = "the shutdown",
-                  backstop_s: float = BACKSTOP_S) -> None:  # fmt: skip
+                  backstop_s: float = BACKSTOP_S) -> Callable[[], None]:  # fmt: skip
     """End this process with ``code`` if it is still alive ``limit_s`` from now, or with status 1
-    ``backstop_s`` later if no Python thread can run (see the module text); never cancelled: the
-    process's exit ends the watchdog."""
+    ``backstop_s`` later if no Python thread can run (see the module text). Returns the cancel;
+    left armed, the process's exit ends the watchdog."""
+    cancelled = threading.Event()
 
     def watch() -> None:
-        time.sleep(limit_s)
+        if cancelled.wait(limit_s):
+            return
         print(f"[WARN] {what} has not ended after {limit_s:g} s; exiting without it "
               f"(exit status {code}); every thread's stack:", file=sys.stderr, flush=True)  # fmt: skip
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
@@ -61,6 +66,12 @@ def exit_if_stuck(limit_s: float, code: int, what: str = "the shutdown",
 
     threading.Thread(target=watch, name="stuck-exit", daemon=True).start()
     faulthandler.dump_traceback_later(limit_s + backstop_s, exit=True, file=sys.stderr)
+
+    def cancel() -> None:
+        cancelled.set()
+        faulthandler.cancel_dump_traceback_later()
+
+    return cancel
 
 
 def main_thread_frames(log: Path, frames: int = 3) -> str:

@@ -53,6 +53,11 @@ def report(kind: str, **values: Any) -> None:
         stream.write(json.dumps({"kind": kind, **values}) + "\n")
 
 
+def supervised() -> bool:
+    """Whether a supervisor started this process (``die_with_parent`` applies)."""
+    return bool(os.environ.get(PARENT_PID))
+
+
 def die_with_parent() -> None:
     """SIGTERM this process when the supervisor that started it ends (Linux); exit at once if
     it already has."""

@@ -230,7 +230,7 @@ def run_nodes(
         # The nodes' own work is done (bags closed, publications acknowledged); what is left
         # holds no data and must not hang the process (reported: a controller not exiting for
         # 120 s after its flight): bounded, with every thread's stack in the log if it does.
-        stacks.exit_if_stuck(stacks.TEARDOWN_LIMIT_S, code, "the middleware's teardown")
+        cancel = stacks.exit_if_stuck(stacks.TEARDOWN_LIMIT_S, code, "the middleware's teardown")
         for node in reversed(nodes):
             with contextlib.suppress(Exception):  # already destroyed by the spin
                 node.destroy_node()
@@ -239,6 +239,8 @@ def run_nodes(
         # CPU time and peak memory, for the orchestrator's FlightResult.processes
         status.report("resources", **resources.usage())
         print(resources.report_line(), file=sys.stderr, flush=True)
+        if not status.supervised():  # (supervised: armed through the interpreter's exit too)
+            cancel()
     return code
 
 
