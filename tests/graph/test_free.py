@@ -273,14 +273,17 @@ def test_the_controller_paused_50_ms_is_counted_and_the_flight_continues(
     t = (ps.stamp_ns - ev["t0_ns"]) / 1e9
     age = ps["command_age_s"]
     # the pause shows in the plant's own account: it applied a command about 50 ms old ...
-    assert 0.04 <= age.max() <= 0.5, age.max()
+    # (judged from 1 s on: the plant's clock starts at t0 whether or not the controller's first
+    # command has come; a CI run's first command came at 0.87 s, its age rising until then)
+    late = t > 1.0
+    assert 0.04 <= age[late].max() <= 0.5, age[late].max()
     lost = (ps["status_bits"].astype(np.int64) & COMMAND_LOST) != 0
-    assert lost.any()  # longer than its 20 ms command timeout: reported, and it flew on
+    assert lost[late].any()  # longer than its 20 ms command timeout: reported, and it flew on
     # ... and the commands came back as fresh as before the pause
-    before = np.median(age[(t > 0.5) & (t < 1.4)])
+    before = np.median(age[(t > 1.0) & (t < 1.4)])
     after = np.median(age[t > cfg.duration_s - 1.0])
     assert after <= before + 0.002, (before, after)
-    pause = int(np.argmax(age))  # the oldest command applied: the pause
+    pause = int(np.flatnonzero(late)[np.argmax(age[late])])  # the oldest command applied: the pause
     assert lost[pause] and not lost[pause:].all()  # the loss it caused was over again
     assert ev["status"] == "ok" and ev["final_error_m"] is not None and ev["final_error_m"] < 5.0
 
