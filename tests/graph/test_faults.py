@@ -279,3 +279,37 @@ while True:
     k += 1
     time.sleep(0.001)
 """
+
+
+HUNG_TEARDOWN = """
+import ctypes, runpy, sys
+import rclpy.node
+def destroy_node_that_hangs(self):  # as rclpy's did in CI: in C, the GIL held
+    ctypes.PyDLL(None).sleep(60)
+rclpy.node.Node.destroy_node = destroy_node_that_hangs
+sys.argv[0] = "controller"
+runpy.run_module("tiltrotor_ros.nodes.controller", run_name="__main__")
+"""
+
+
+def test_a_peer_whose_teardown_hangs_after_its_work_costs_the_flight_nothing(tmp_path, monkeypatch):
+    """Reported (CI, stop 28): two flights with complete bags called failed, because a peer hung
+    in rclpy's ``destroy_node`` (the GIL held) after the recorder had everything, and its
+    teardown's backstop ended it with status 1. Now the flight is ok, with a warning naming
+    where it hung, and the node's exit code is its own (the one it said before its teardown)."""
+    from tiltrotor_ros.orchestrate import flight
+
+    real = flight.command
+    monkeypatch.setattr(flight, "command", lambda exe: [sys.executable, "-c", HUNG_TEARDOWN]
+                        if exe == "controller" else real(exe))  # fmt: skip
+    cfg = RunConfig(gait="trot", reference="line", duration_s=0.5, sup_start_s=0.0)
+    r = fly(cfg, tmp_path / "bag")
+    assert r.status == "ok", r.message
+    assert r.exit_codes["controller"] == 0 and r.evaluation["steps"] == 500
+    (story,) = r.warnings
+    assert story.startswith("controller: its teardown (after its work was done) hung in "
+                            "destroy_node_that_hangs"), story  # fmt: skip
+    # Ignoring stop signals and using no CPU, it is SIGKILLed by the staged stop (about 9 s)
+    # before its own backstop (12 s) fires; a hang that uses CPU (the CI's) meets the backstop.
+    assert ("killed by its supervisor's SIGKILL" in story or "ended by its backstop" in story), story
+    assert story.endswith("counted as its own status 0 (every thread's stack: its log)"), story

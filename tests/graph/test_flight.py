@@ -215,5 +215,5 @@ def test_grid_ros_engine_gives_the_in_process_numbers(tmp_path):
     b = cli("grid", "--out", str(tmp_path / "inproc"), *args)
     assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
     ra, rb = json.loads(a.stdout)[0], json.loads(b.stdout)[0]
-    assert ra["status"] == "ok" and ra["steps"] == rb["steps"] == 2000
+    assert ra["status"] == "ok" and ra["steps"] == rb["steps"] == 2000, a.stderr
     assert ra["sup_error_m"] == rb["sup_error_m"]

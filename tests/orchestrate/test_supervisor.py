@@ -190,7 +190,12 @@ def test_a_child_killed_for_not_stopping_is_asked_for_its_stacks_first(tmp_path)
 def test_a_teardown_that_hangs_ends_the_process_with_its_stack_in_the_log(tmp_path, hold_gil):
     """``exit_if_stuck``: a hang after the node's work exits with the node's code (a watchdog
     thread) or, when the hang holds the GIL so that no Python thread runs, with status 1
-    (faulthandler's thread); either way every thread's stack is on stderr."""
+    (faulthandler's thread); either way every thread's stack is in its log, and its supervisor
+    counts the node's own code and says what hung.
+
+    Reported (CI, stop 28): a gait scheduler and a controller hung in rclpy's ``destroy_node``
+    holding the GIL; the backstop ended each after 20 s with status 1 and two flights whose
+    bags were complete were called failed ("exit status 1: it logged no warning or error")."""
     hang = "ctypes.PyDLL(None).sleep(60)" if hold_gil else "time.sleep(60)"
     prog = textwrap.dedent(f"""
         import ctypes, time
@@ -200,13 +205,38 @@ def test_a_teardown_that_hangs_ends_the_process_with_its_stack_in_the_log(tmp_pa
             {hang}
         teardown_that_hangs()
     """)
-    r = subprocess.run([*CHILD, prog], capture_output=True, text=True, timeout=50)
-    assert "teardown_that_hangs" in r.stderr, r.stderr
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        c = sup.start("node", [*CHILD, prog])
+        assert wait_until(lambda: c.returncode is not None, 50)
+        codes = sup.stop([["node"]])
+    log = c.log_path.read_text()
+    assert "teardown_that_hangs" in log, log
+    assert codes == {"node": 7} and c.exit_code == 7, (c.returncode, log)
+    story = c.teardown_story()
+    assert "node: its teardown (after its work was done) hung in teardown_that_hangs" in story
     if hold_gil:
-        assert r.returncode == 1 and "Timeout" in r.stderr, (r.returncode, r.stderr)
+        assert c.returncode == 1 and "Timeout" in log, (c.returncode, log)
+        assert "ended by its backstop after 0.8 s with exit status 1" in story, story
     else:
-        assert r.returncode == 7, (r.returncode, r.stderr)
-        assert "[WARN] a test's teardown has not ended after 0.3 s" in r.stderr
+        assert c.returncode == 7, (c.returncode, log)
+        assert "[WARN] a test's teardown has not ended after 0.3 s" in log
+        assert "ended by its watchdog after 0.3 s with exit status 7" in story, story
+
+
+def test_exit_status_1_without_a_hung_teardown_is_the_nodes_own(tmp_path):
+    """Only the backstop's exit counts as the node's said status: a node that fails after
+    saying it (an exception in the interpreter's exit) keeps its exit status 1, no story."""
+    prog = textwrap.dedent("""
+        import sys
+        from tiltrotor_ros.graph import stacks
+        stacks.exit_if_stuck(30, 0)
+        sys.exit(1)
+    """)
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        c = sup.start("node", [*CHILD, prog])
+        assert wait_until(lambda: c.returncode is not None, 50)
+        codes = sup.stop([["node"]])
+    assert codes == {"node": 1} and c.teardown_story() == "" and "teardown" in c.reports
 
 
 def test_a_node_answers_the_stack_signal_and_says_so_to_its_supervisor(tmp_path):

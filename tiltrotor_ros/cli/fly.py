@@ -187,6 +187,8 @@ def run(args: argparse.Namespace) -> int:
     sys.stdout.flush()
     if s["sup_error_note"]:
         note(s["sup_error_note"])
+    for warning in result.warnings:
+        print(f"tiltrotor fly: warning: {warning}", file=sys.stderr)
     if result.message and result.status != "ok":
         print(f"tiltrotor fly: {result.status}: {result.message}", file=sys.stderr)
     if result.status == "interrupted":

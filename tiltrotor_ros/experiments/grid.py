@@ -11,6 +11,7 @@ import itertools
 import json
 import math
 import os
+import sys
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -142,6 +143,10 @@ def _run_ros(
     cfg = cell.config(base, duration, sup_start)
     bag = out / "bags" / f"{cell.gait}_T{cell.period_s:g}_{cell.reference}_{cell.decoupler}"
     r = fly(cfg, bag, overwrite=True)
+    for line in ([f"{r.status}: {r.message} (logs: {r.logs})"] if r.status != "ok" else []) + [
+        f"warning: {w}" for w in r.warnings
+    ]:  # a cell's table row says only its status
+        print(f"tiltrotor grid: {bag.name}: {line}", file=sys.stderr, flush=True)
     ev = r.evaluation
     return _row(cell, ev.get("sup_error_m"), ev.get("rms_error_m"), r.status, cfg.make_gait().scale,
                 ev.get("steps", 0), r.wall_time_s, cfg.duration_s, cfg.sup_start_s)  # fmt: skip

@@ -17,6 +17,13 @@ it was. Two things make that both visible and bounded:
   a supervisor keeps it armed through the interpreter's exit (the process is the node's alone);
   one run any other way (``ros2 run``, ``main()`` called from a script) has it cancelled when
   ``run_nodes`` returns, so that a script calling it is never ended by it.
+
+  It tells the supervisor (status report ``teardown`` with the node's ``code``): a node whose
+  teardown the backstop ended exited 1, but its work was done and its own status was ``code``;
+  the supervisor counts that (``orchestrate.supervisor.Child.exit_code``) and says what hung
+  (``teardown_story``). Seen in CI (two flights of about 150, both while three peers stopped
+  together): rclpy's ``destroy_node`` inside the middleware's node destruction, the GIL held,
+  for 20 s, so the backstop is what fired.
 """
 
 from __future__ import annotations
@@ -33,10 +40,12 @@ from pathlib import Path
 from . import status
 
 DUMP_SIGNAL = signal.SIGUSR1
-BACKSTOP_S = 5.0
-TEARDOWN_LIMIT_S = 15.0  # the middleware's teardown and the interpreter's exit, after close()
+BACKSTOP_S = 2.0
+TEARDOWN_LIMIT_S = 10.0  # the middleware's teardown and the interpreter's exit, after close()
 _FRAME = re.compile(r'^\s+File "(?P<file>[^"]+)", line (?P<line>\d+) in (?P<func>\S+)')
 _THREAD = re.compile(r"^(Current thread|Thread) 0x[0-9a-f]+ \(most recent call first\):")
+_BACKSTOP = re.compile(r"^Timeout \(\d+:\d\d:\d\d(\.\d+)?\)!$")  # faulthandler's later dump
+WATCHDOG_WARNING = "has not ended after"
 
 
 def enable_stack_dumps() -> None:
@@ -54,11 +63,12 @@ def exit_if_stuck(limit_s: float, code: int, what: str = "the shutdown",
     ``backstop_s`` later if no Python thread can run (see the module text). Returns the cancel;
     left armed, the process's exit ends the watchdog."""
     cancelled = threading.Event()
+    status.report("teardown", code=int(code), limit_s=limit_s, backstop_s=backstop_s)
 
     def watch() -> None:
         if cancelled.wait(limit_s):
             return
-        print(f"[WARN] {what} has not ended after {limit_s:g} s; exiting without it "
+        print(f"[WARN] {what} {WATCHDOG_WARNING} {limit_s:g} s; exiting without it "
               f"(exit status {code}); every thread's stack:", file=sys.stderr, flush=True)  # fmt: skip
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         sys.stderr.flush()
@@ -72,6 +82,20 @@ def exit_if_stuck(limit_s: float, code: int, what: str = "the shutdown",
         faulthandler.cancel_dump_traceback_later()
 
     return cancel
+
+
+def teardown_ended(log: Path) -> str:
+    """Which of ``exit_if_stuck``'s two ended the process, from its log: 'watchdog', 'backstop'
+    (faulthandler, exit status 1) or '' (neither: the teardown ended by itself)."""
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    if any(_BACKSTOP.match(ln) for ln in lines):
+        return "backstop"
+    if any(ln.startswith("[WARN]") and WATCHDOG_WARNING in ln for ln in lines):
+        return "watchdog"
+    return ""
 
 
 def main_thread_frames(log: Path, frames: int = 3) -> str:

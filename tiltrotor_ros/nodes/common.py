@@ -229,7 +229,9 @@ def run_nodes(
                 close()
         # The nodes' own work is done (bags closed, publications acknowledged); what is left
         # holds no data and must not hang the process (reported: a controller not exiting for
-        # 120 s after its flight): bounded, with every thread's stack in the log if it does.
+        # 120 s after its flight; seen since: rclpy's destroy_node hung in the middleware, the
+        # GIL held): bounded, with every thread's stack in the log if it does, and the node's
+        # code told to its supervisor first (``stacks.exit_if_stuck``).
         cancel = stacks.exit_if_stuck(stacks.TEARDOWN_LIMIT_S, code, "the middleware's teardown")
         for node in reversed(nodes):
             with contextlib.suppress(Exception):  # already destroyed by the spin

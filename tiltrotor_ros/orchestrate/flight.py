@@ -73,6 +73,9 @@ class FlightResult:
     # Free-running: the plant's own account of its loop and of the commands it applied, as it
     # reported at the end (sim_node/free_plant.FreePlant.summary).
     plant_timing: dict[str, Any] | None = None
+    # What went wrong without costing the flight anything, one line each (a node's teardown
+    # that hung after its work was done: ``Supervisor.Child.teardown_story``).
+    warnings: list[str] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         ev = self.evaluation
@@ -95,6 +98,7 @@ class FlightResult:
             "pacing": self.pacing,
             "timing": self.timing,
             "plant_timing": self.plant_timing,
+            "warnings": self.warnings,
             "evaluation": ev,
         }
 
@@ -303,6 +307,7 @@ def fly(
                                     f"{sup.children[n].last_problem()}"
                                     for n, c in codes.items() if c != 0)  # fmt: skip
             processes = {n: _usage(c.reports) for n, c in sup.children.items()}
+            warnings = [w for c in sup.children.values() if (w := c.teardown_story())]
     finally:
         lease.__exit__(None, None, None)
     for p in processes.values():
@@ -315,7 +320,7 @@ def fly(
         sim_time_s=sim["t"], wall_time_s=wall, rtf=(sim["t"] / wall) if wall > 0 else None,
         message=failure, logs=str(logdir), processes=processes, compile_time_s=compile_s,
         layout=layout, pacing=sim.get("pacing"), timing=cfg.timing,
-        plant_timing=sim.get("plant_timing"),
+        plant_timing=sim.get("plant_timing"), warnings=warnings,
     )  # fmt: skip
     _finish_bag(result, bag, cfg, params_file, evaluate_bag, namespace)
     return result
@@ -348,7 +353,7 @@ def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
     while True:
         if interrupts.flag:
             return "interrupted"
-        code = plant.returncode
+        code = plant.exit_code
         if code is not None:
             return (
                 ""
@@ -357,7 +362,7 @@ def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
             )
         # The recorder may finish by itself (exit 0) once the plant is gone.
         for c in sup.ended():
-            if c.name != plant_host and not (c.name == "recorder" and c.returncode == 0):
+            if c.name != plant_host and not (c.name == "recorder" and c.exit_code == 0):
                 return f"{c.name} died ({c.describe_exit()}): {c.last_problem()}"
         time.sleep(0.05)
 

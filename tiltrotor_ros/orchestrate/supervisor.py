@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..graph.stacks import DUMP_SIGNAL, main_thread_frames
+from ..graph.stacks import DUMP_SIGNAL, main_thread_frames, teardown_ended
 from ..graph.status import PARENT_PID, STATUS_FD
 
 # The staged stop: SIGINT, then SIGTERM, then SIGKILL. Each stage gives a child at least its
@@ -51,19 +51,72 @@ class Child:
 
     @property
     def returncode(self) -> int | None:
+        """The process's exit status (None while it runs); see ``exit_code`` for the node's."""
         return self.proc.poll()
+
+    @property
+    def exit_code(self) -> int | None:
+        """The node's own exit status: the process's, except for a node whose teardown hung
+        after its work was done (it said so and its status: report ``teardown``, from
+        ``graph.stacks.exit_if_stuck``) and was ended for it, by its own backstop (the process
+        exits 1) or by this supervisor's SIGKILL: then the status it said counts, and
+        ``teardown_story`` says what hung."""
+        code = self.proc.poll()
+        if code is not None and self._reader is not None:
+            self._reader.join(timeout=1.0)  # its last reports, read to the end of its pipe
+        if self._teardown_ended_by() in ("backstop", "supervisor"):
+            return int(self.reports["teardown"].get("code", code))
+        return code
+
+    def _teardown_ended_by(self) -> str:
+        """Who ended a teardown that hung: 'watchdog' (exit status: the node's), 'backstop'
+        (exit status 1), 'supervisor' (SIGKILL); '' if it ended by itself or never began."""
+        code = self.proc.poll()
+        if code is None or "teardown" not in self.reports:
+            return ""
+        how = teardown_ended(self.log_path)
+        if (how == "backstop" and code == 1) or how == "watchdog":
+            return how
+        if code == -signal.SIGKILL and any(sig == "SIGKILL" for sig, _, _ in self.stop_story):
+            return "supervisor"
+        return ""
+
+    def teardown_story(self) -> str:
+        """'' when the node's teardown ended by itself, else one line: what hung, where, how it
+        was ended (a warning for the flight's result: the node's work was done)."""
+        how = self._teardown_ended_by()
+        if not how:
+            return ""
+        said = self.reports["teardown"]
+        where = main_thread_frames(self.log_path)
+        if how == "supervisor":
+            ended = f"killed by its supervisor's SIGKILL after {self._stop_steps()}"
+        else:
+            limit = float(said.get("limit_s", 0.0))
+            if how == "backstop":
+                limit += float(said.get("backstop_s", 0.0))
+            ended = f"ended by its {how} after {limit:g} s with exit status {self.proc.poll()}"
+        return (f"{self.name}: its teardown (after its work was done) hung"
+                + (f" in {where}" if where else "")
+                + f"; {ended}, counted as its own status {self.exit_code} "
+                "(every thread's stack: its log)")  # fmt: skip
+
+    def _stop_steps(self) -> str:
+        return ", ".join(f"{sig} for {s:.1f} s" for sig, s, _ in self.stop_story
+                         if sig != "SIGKILL")  # fmt: skip
 
     def describe_exit(self) -> str:
         """How it ended; for a child the supervisor had to kill, what it was given first."""
         code = self.proc.poll()
         text = describe(code)
         if code == -signal.SIGKILL and self.stop_story:
-            steps = ", ".join(f"{sig} for {s:.1f} s" for sig, s, _ in self.stop_story
-                              if sig != "SIGKILL")  # fmt: skip
-            idle = not any(busy for _, _, busy in self.stop_story)
-            text += (f" after it did not stop on {steps} "
-                     + ("(its CPU time had stopped growing: stuck, not slow)" if idle else
-                        f"(still working: more than {STOP_PATIENCE_S:g} s per stage)"))  # fmt: skip
+            # A stage ends early when the child's CPU time stops growing; only one that ran
+            # out of patience saw a child still working.
+            slow = any(s >= STOP_PATIENCE_S and busy for sig, s, busy in self.stop_story
+                       if sig != "SIGKILL")  # fmt: skip
+            text += (f" after it did not stop on {self._stop_steps()} "
+                     + (f"(still working: more than {STOP_PATIENCE_S:g} s per stage)" if slow else
+                        "(its CPU time had stopped growing: stuck, not slow)"))  # fmt: skip
             where = main_thread_frames(self.log_path)
             if where:
                 text += f"; its main thread was in {where} (every thread's stack: its log)"
@@ -169,15 +222,15 @@ class Supervisor:
         """Stop the children stage by stage (the names of a stage together): SIGINT, then
         SIGTERM after ``grace[0]``, SIGKILL after ``grace[1]`` more (a stopped process is
         continued first), each stage extended while a child keeps using CPU (``_stop``).
-        Returns exit codes."""
+        Returns the nodes' exit codes (``Child.exit_code``)."""
         codes = {}
         for stage in stages:
             kids = [self.children[n] for n in stage if n in self.children]
             _stop(kids, grace)
             for c in kids:
-                codes[c.name] = c.proc.poll()
                 if c._reader is not None:
-                    c._reader.join(timeout=1.0)
+                    c._reader.join(timeout=1.0)  # its last reports (``teardown``) read
+                codes[c.name] = c.exit_code
         return codes
 
 
