@@ -102,6 +102,7 @@ nav:
       - Parameters: reference/parameters.md
       - Bag format: reference/bag-format.md
       - Failure behaviour: reference/failure-behaviour.md
+      - Diagnostics: reference/diagnostics.md
       - Python API:
           - reference/api/index.md
           - Engine and configuration: reference/api/engine.md

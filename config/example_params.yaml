@@ -15,6 +15,16 @@
     markers_hz: 0.0
     # pace the steps to this multiple of the wall clock (1: real time, for live viewing and hardware in the loop; 0: as fast as possible)
     real_time_factor: 0.0
+    # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
+    diagnostics_period_s: 1.0
+    # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
+    periodicity_warn_pct: 5.0
+    # free-running loops: ERROR when the mean or the standard deviation of the period is off by more than this much (ros2_control's default) [%]
+    periodicity_error_pct: 10.0
+    # free-running loops: WARN when the mean execution time of a cycle, over a report, exceeds this much of the loop's period [%]
+    execution_warn_pct: 80.0
+    # free-running loops: ERROR when the mean execution time of a cycle exceeds this much of the loop's period [%]
+    execution_error_pct: 100.0
     # simulated time to fly [s] (assumption)
     duration_s: 40.0
     # fixed-step integrator: bs3 (the paper's ode3) or rk4 (paper)
@@ -70,6 +80,16 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
+    diagnostics_period_s: 1.0
+    # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
+    periodicity_warn_pct: 5.0
+    # free-running loops: ERROR when the mean or the standard deviation of the period is off by more than this much (ros2_control's default) [%]
+    periodicity_error_pct: 10.0
+    # free-running loops: WARN when the mean execution time of a cycle, over a report, exceeds this much of the loop's period [%]
+    execution_warn_pct: 80.0
+    # free-running loops: ERROR when the mean execution time of a cycle exceeds this much of the loop's period [%]
+    execution_error_pct: 100.0
     # simulation and control step [ns] (paper)
     step_ns: 1000000
     # shipped gait (a reconstruction of the paper's lost waveform) (paper)
@@ -101,6 +121,16 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
+    diagnostics_period_s: 1.0
+    # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
+    periodicity_warn_pct: 5.0
+    # free-running loops: ERROR when the mean or the standard deviation of the period is off by more than this much (ros2_control's default) [%]
+    periodicity_error_pct: 10.0
+    # free-running loops: WARN when the mean execution time of a cycle, over a report, exceeds this much of the loop's period [%]
+    execution_warn_pct: 80.0
+    # free-running loops: ERROR when the mean execution time of a cycle exceeds this much of the loop's period [%]
+    execution_error_pct: 100.0
     # simulation and control step [ns] (paper)
     step_ns: 1000000
     # reference trajectory: line eq. (19), circle eq. (20), hover (set point) (paper)
@@ -118,6 +148,16 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
+    diagnostics_period_s: 1.0
+    # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
+    periodicity_warn_pct: 5.0
+    # free-running loops: ERROR when the mean or the standard deviation of the period is off by more than this much (ros2_control's default) [%]
+    periodicity_error_pct: 10.0
+    # free-running loops: WARN when the mean execution time of a cycle, over a report, exceeds this much of the loop's period [%]
+    execution_warn_pct: 80.0
+    # free-running loops: ERROR when the mean execution time of a cycle exceeds this much of the loop's period [%]
+    execution_error_pct: 100.0
     # attitude-position decoupler (paper)
     decoupler: "modified"
     # K1 of (A2), order phi, theta, psi, Z (paper)
@@ -195,5 +235,15 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
+    diagnostics_period_s: 1.0
+    # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
+    periodicity_warn_pct: 5.0
+    # free-running loops: ERROR when the mean or the standard deviation of the period is off by more than this much (ros2_control's default) [%]
+    periodicity_error_pct: 10.0
+    # free-running loops: WARN when the mean execution time of a cycle, over a report, exceeds this much of the loop's period [%]
+    execution_warn_pct: 80.0
+    # free-running loops: ERROR when the mean execution time of a cycle exceeds this much of the loop's period [%]
+    execution_error_pct: 100.0
     # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
     timing: "lockstep"

@@ -238,10 +238,13 @@ def _qos(q: Any) -> str:
 
 
 def _topic_rows(topics: Iterable[Any], resolve: Callable[[str], str]) -> list[list[str]]:
+    from msgs_schema.contract import EVERY_NODE
+
     rows = []
     for t in topics:
         to = ", ".join(t.subscribers) if t.subscribers else "(tools, the recorder)"
-        rows.append([_code(resolve(t.name)), _code(t.type), f"{t.publisher} → {_escape(to)}",
+        by = "every node" if t.publisher == EVERY_NODE else t.publisher
+        rows.append([_code(resolve(t.name)), _code(t.type), f"{by} → {_escape(to)}",
                      _qos(t.qos), _escape(t.meaning)])  # fmt: skip
     return rows
 

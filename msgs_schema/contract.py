@@ -116,13 +116,29 @@ TOPICS: tuple[Topic, ...] = (
 )  # fmt: skip
 
 VEHICLE_MARKERS = "vehicle_markers"
-# Topics a flight carries only when asked (not part of the lockstep; not one message per step).
+# Every node's health, in both timings (graph.diagnostics; docs: Reference, Diagnostics): the
+# standard absolute topic ROS tools watch (Foxglove's diagnostics panels, rqt_robot_monitor).
+DIAGNOSTICS = "/diagnostics"
+EVERY_NODE = "*"  # the publisher of a topic every node publishes
+DIAGNOSTICS_QOS = Qos(reliability="reliable", history="keep_last", depth=10)
+MONITOR_TOPICS: tuple[Topic, ...] = (
+    Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", EVERY_NODE, (),
+          "one array per node per diagnostics_period_s (lockstep: of simulated time, at whole "
+          "periods of the stamps it handles, stamped so; free: of the host clock), with one "
+          "status named by the node's full name: level OK / WARN / ERROR with the reasons in "
+          "message, values as key-value strings (lifecycle state, messages in and out per topic, "
+          "loop period and execution time, input ages, fail-safe and pending-map state)",
+          DIAGNOSTICS_QOS, handshake=False),
+)  # fmt: skip
+# Topics a flight carries only when asked (not part of the lockstep; not one message per step):
+# the 3D markers, and the nodes' health (not in an engine's bag).
 OPTIONAL_TOPICS: tuple[Topic, ...] = (
     Topic(VEHICLE_MARKERS, "visualization_msgs/msg/MarkerArray", "sim_node", (),
           "the vehicle for 3D views, in 'world': arms (a line list), each rotor as a disc tilted "
           "by its alpha_i, each thrust as an arrow of length 0.15 m * (omega_i / hover speed)^2; "
           "published with a step's odom every 1 / markers_hz seconds (sim_node markers_hz > 0)",
           handshake=False),
+    *MONITOR_TOPICS,
 )  # fmt: skip
 ALL_TOPICS = TOPICS + OPTIONAL_TOPICS
 TOPIC_BY_NAME = {t.name: t for t in ALL_TOPICS}
@@ -184,10 +200,11 @@ FREE_TOPICS: tuple[Topic, ...] = (
     Topic(CONTROLLER_STATUS, "sensor_msgs/msg/JointState", "controller", (),
           "as in lockstep, with the fail-safe bits of graph.failsafe in status_bits", FREE_STATE_QOS),
 )  # fmt: skip
-FREE_OPTIONAL_TOPICS: tuple[Topic, ...] = tuple(
-    Topic(t.name, t.type, t.publisher, t.subscribers, t.meaning, FREE_STATE_QOS, handshake=False)
-    for t in OPTIONAL_TOPICS
-)
+FREE_OPTIONAL_TOPICS: tuple[Topic, ...] = (
+    *(Topic(t.name, t.type, t.publisher, t.subscribers, t.meaning, FREE_STATE_QOS, handshake=False)
+      for t in OPTIONAL_TOPICS if t not in MONITOR_TOPICS),
+    *MONITOR_TOPICS,
+)  # fmt: skip
 FREE_TOPIC_BY_NAME = {t.name: t for t in FREE_TOPICS + FREE_OPTIONAL_TOPICS}
 
 

@@ -30,6 +30,7 @@ ODOM_T = "nav_msgs/msg/Odometry"
 JOINT_STATE_T = "sensor_msgs/msg/JointState"
 TRAJECTORY_T = "trajectory_msgs/msg/JointTrajectory"
 HEADER_T = "std_msgs/msg/Header"
+DIAGNOSTIC_ARRAY_T = "diagnostic_msgs/msg/DiagnosticArray"
 NS = 1_000_000_000
 
 Vec = Sequence[float]
@@ -171,6 +172,29 @@ def plant_status(stamp_ns: int, values: Vec) -> bytes:
 def flight_start(t0_ns: int) -> bytes:
     """The flight's t = 0 (host clock), a std_msgs/Header in ``world``."""
     return _codecs()["flight_start"].pack(*split_stamp(t0_ns))
+
+
+def diagnostic_array(stamp_ns: int, statuses: Sequence[tuple[int, str, str, str, Sequence[tuple[str, str]]]]) -> bytes:
+    """A DiagnosticArray: each status (level, name, message, hardware_id, [(key, value)]); the
+    generic encoder (one message a second per node, not per step)."""
+    sec, nanosec = split_stamp(stamp_ns)
+    return cdr.encode(DIAGNOSTIC_ARRAY_T, {
+        "header": {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": ""},
+        "status": [{"level": int(level), "name": name, "message": message, "hardware_id": hw,
+                    "values": [{"key": k, "value": v} for k, v in values]}
+                   for level, name, message, hw, values in statuses],
+    })  # fmt: skip
+
+
+def decode_diagnostic_array(data: bytes | memoryview) -> tuple[int, list[dict[str, Any]]]:
+    """(stamp [ns], [{"level", "name", "message", "hardware_id", "values": {key: value}}])."""
+    d = cdr.decode(DIAGNOSTIC_ARRAY_T, data)
+    st = d["header"]["stamp"]
+    return join_stamp(st["sec"], st["nanosec"]), [
+        {"level": int(s["level"]), "name": s["name"], "message": s["message"],
+         "hardware_id": s["hardware_id"], "values": {kv["key"]: kv["value"] for kv in s["values"]}}
+        for s in d["status"]
+    ]  # fmt: skip
 
 
 def reference(stamp_ns: int, axes: Sequence[Vec]) -> bytes:

@@ -16,6 +16,7 @@ ROOT_TYPES = (
     "sensor_msgs/msg/JointState",
     "trajectory_msgs/msg/JointTrajectory",
     "visualization_msgs/msg/MarkerArray",
+    "diagnostic_msgs/msg/DiagnosticArray",
 )
 
 

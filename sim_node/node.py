@@ -35,6 +35,7 @@ from tiltrotor_ros.core.state import STATE_SIZE, initial_state
 from tiltrotor_ros.core.timebase import stamp_of_step, time_of
 from tiltrotor_ros.graph import messages as G
 from tiltrotor_ros.graph import status
+from tiltrotor_ros.graph.diagnostics import ERROR, WARN, Finding, KeyValues
 from tiltrotor_ros.graph.markers import reference_path, vehicle_markers
 from tiltrotor_ros.graph.parameters import options_from, run_config_from
 from tiltrotor_ros.nodes.common import (
@@ -50,6 +51,7 @@ from tiltrotor_ros.nodes.common import (
     wait_acked,
 )
 from tiltrotor_ros.nodes.free import FreeRunner, warn_shared_memory
+from tiltrotor_ros.nodes.monitor import Monitor
 
 from .free_plant import FreePlant
 
@@ -94,6 +96,9 @@ class SimNode(Node):
         p = declare_parameters(self, "sim_node")
         self.cfg = run_config_from("sim_node", p)
         self.options = options_from("sim_node", p)
+        self.monitor = Monitor(self, "sim_node", p, self.cfg.timing)  # before any endpoint
+        self.monitor.health.probes.append(self.probe)
+        self.flown = 0  # steps integrated (lockstep)
         self.vehicle = self.cfg.vehicle.kernel
         self.actuators = self.cfg.actuators.kernel
         self.method = integrator_code(self.cfg.integrator)
@@ -144,6 +149,9 @@ class SimNode(Node):
             names.append(C.VEHICLE_MARKERS)
         pub = {t: contract_publisher(self, t, "free") for t in names}
         self.free = FreePlant(self, self.cfg, pub, self.markers_every)
+        self.monitor.health.loops = lambda: [(lp.name, lp.clock) for lp in self.free.loops[:1]
+                                             if lp.clock is not None]  # fmt: skip
+        self.free.loops += self.monitor.loop()
         self.pub_markers = pub.get(C.VEHICLE_MARKERS)
         self.gate = PublicationGate(self, pub, self.options.startup, "free")
         self.free_publishers = list(pub.values())
@@ -227,6 +235,8 @@ class SimNode(Node):
         for k in range(self.steps):
             stamp = stamp_of_step(k, self.step_ns)
             got = self.wait_for(stamp)
+            self.monitor.at(stamp)
+            self.monitor.health.step.begin()
             try:
                 _, cmd, _ = M.decode_rotor_cmd(got[C.ROTOR_CMD])
                 _, alpha, rate = M.decode_tilt_setpoint(got[C.TILT_SETPOINT])
@@ -256,6 +266,8 @@ class SimNode(Node):
             self.pub_state.publish(G.rotor_state(stamp, applied))
             if not finite:
                 raise NodeFailure(f"state diverged (non-finite) at t = {time_of(stamp):.3f} s")
+            self.flown = k + 1
+            self.monitor.health.step.end()
             if (k + 1) % per_second == 0 or k + 1 == self.steps:
                 status.report("progress", t=round((k + 1) * dt, 9), total=total)
         status.report("done", steps=self.steps, pacing=pace.summary())
@@ -269,6 +281,25 @@ class SimNode(Node):
         self.free.announce()
         FreeRunner(self.executor, [self.free]).run(until=lambda: self.free.done)
         return EXIT_OK
+
+    def probe(self) -> tuple[KeyValues, list[Finding]]:
+        """For its health report: the steps flown (lockstep), or the commands applied and the
+        cycles that applied a stale one (free: COMMAND_LOST is an ERROR, stale cycles in this
+        report's window a WARN)."""
+        if self.timing != "free":
+            return [("steps flown", str(self.flown)), ("of steps", str(self.steps))], []
+        f = self.free
+        stale = f.stale_cycles - getattr(self, "_stale_reported", 0)
+        self._stale_reported = f.stale_cycles
+        found = [Finding(ERROR, "command lost (none for "
+                         f"{f.ft.command_timeout_s:g} s)")] if f.watch.lost else []  # fmt: skip
+        if stale:
+            found.append(Finding(WARN, f"{stale} cycle(s) applied a stale command"))
+        return [("commands applied", str(f.commands_applied)),
+                ("stale-command cycles", str(f.stale_cycles)),
+                ("stale-tilt cycles", str(f.tilt_stale_cycles)),
+                ("odom dropped", str(f.odom_dropped)),
+                ("command lost", str(f.watch.lost).lower())], found  # fmt: skip
 
     def publish_observation(self, k: int, obs: np.ndarray) -> None:
         """``odom`` and ``/clock`` at stamp t_k: step k begins (odom first: the controller

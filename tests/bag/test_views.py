@@ -102,6 +102,7 @@ def test_the_foxglove_layout_reads_only_what_the_contract_publishes():
             assert (m.group(1), name[:4]) in {("velocity", "roto"), ("position", "tilt"), ("position", "det_"),
                                               ("position", "stat")}, path  # fmt: skip
     assert set(panels["3D!vehicle"]["topics"]) <= topics
+    assert panels["DiagnosticSummary!health"]["topicToRender"] == C.DIAGNOSTICS in topics
     used = set(re.findall(r'"([A-Za-z0-9]+![A-Za-z0-9_-]+)"', json.dumps(layout["layout"])))
     assert used == set(panels)
 

@@ -33,7 +33,7 @@ def test_container_process_and_engine_record_the_same_bytes(tmp_path):
     assert a.status == b.status == "ok", (a.message, b.message)
     assert set(b.processes) == {"container"} and b.processes["container"]["cpu_s"] > 0
     ma, mb, me = (_messages(tmp_path / n) for n in ("process", "container", "engine"))
-    assert set(ma) == set(mb) == set(me) and len(ma) == len(C.ALL_TOPICS)
+    assert set(ma) == set(mb) == set(me) and len(ma) == len(C.ALL_TOPICS) - len(C.MONITOR_TOPICS)
     for topic in ma:
         assert ma[topic] == mb[topic] == me[topic], topic  # every stamp, every byte
     assert len(ma[C.resolve(C.VEHICLE_MARKERS)]) == 40 and b.evaluation["steps"] == 2000

@@ -14,6 +14,7 @@ import time
 
 import pytest
 
+from msgs_schema import contract as C
 from tiltrotor_ros.bag.reader import MAGIC, read_flight
 from tiltrotor_ros.orchestrate.supervisor import wait_until
 
@@ -98,7 +99,8 @@ def test_under_ros2_run_only_the_plant_knows_the_length_and_the_recorder_ends_wi
     assert all(o.poll() is None for o in others)  # still serving, as ROS nodes do
     f = read_flight(bag)
     assert f.steps == 1500 and not f.truncated
-    assert all(n == 1500 for n in f.counts.values()), f.counts
+    assert all(n == 1500 for t, n in f.counts.items() if t != C.DIAGNOSTICS), f.counts
+    assert f.counts[C.DIAGNOSTICS] == 5 * 2  # each node's health at t = 0 and 1 s
     for o in others:
         o.send_signal(signal.SIGINT)
         _, err = o.communicate(timeout=30)

@@ -60,8 +60,57 @@ def test_fly_acceptance_5000_steps_one_message_per_step(flight):
             stamp = M.stamp_of(message.data)
             assert message.log_time == stamp == message.publish_time
     expected = {C.resolve(t.name) for t in C.TOPICS}
-    assert set(counts) == expected
-    assert all(n == 5000 for n in counts.values()), counts
+    assert set(counts) == expected | {C.DIAGNOSTICS}
+    assert all(n == 5000 for t, n in counts.items() if t != C.DIAGNOSTICS), counts
+    assert counts[C.DIAGNOSTICS] == 5 * 5  # five nodes, once per simulated second
+
+
+NODE_TOPICS = {  # what each node's health counts: (in, out), resolved in /tiltrotor
+    "sim_node": ({C.ROTOR_CMD, C.TILT_SETPOINT}, {C.CLOCK, C.ODOM, C.ROTOR_STATE}),
+    "gait_scheduler": ({C.ODOM}, {C.TILT_SETPOINT}),
+    "reference_generator": ({C.ODOM}, {C.REFERENCE}),
+    "controller": ({C.ODOM, C.TILT_SETPOINT, C.REFERENCE}, {C.ROTOR_CMD, C.CONTROLLER_STATUS}),
+}
+
+
+def test_the_bag_holds_each_nodes_health_once_per_simulated_second(flight):
+    """/diagnostics, read by rosbags and by Foxglove's mcap-ros2 as the standard type: one array
+    per node per simulated second, stamped at whole seconds, with its lifecycle state, messages
+    in and out per topic and its step's timing; all OK on a flight that went well."""
+    rosbags = pytest.importorskip("rosbags.highlevel")
+    mcap_ros2 = pytest.importorskip("mcap_ros2.reader")
+    from rosbags.typesys import Stores, get_typestore
+
+    bag, _ = flight
+    seen: dict[str, list[tuple[int, dict[str, str]]]] = {}
+    with rosbags.AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        conns = [c for c in r.connections if c.topic == C.DIAGNOSTICS]
+        assert [c.msgtype for c in conns] == ["diagnostic_msgs/msg/DiagnosticArray"]
+        for conn, log_time, raw in r.messages(connections=conns):
+            msg = r.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            assert log_time == stamp
+            (status,) = msg.status
+            assert status.level == 0 and status.message == "ok", (status.name, status.message)
+            seen.setdefault(status.name, []).append((stamp, {kv.key: kv.value for kv in status.values}))
+    nodes = {f"/tiltrotor/{n}" for n in C.NODES}
+    assert set(seen) == nodes
+    for name, reports in seen.items():
+        assert [st for st, _ in reports] == [k * 10**9 for k in range(5)], name
+        last = reports[-1][1]
+        assert last["lifecycle state"] == "unmanaged" and last["timing"] == "lockstep"
+        assert last["report"] == "5"
+        node = name.rsplit("/", 1)[1]
+        if node in NODE_TOPICS:
+            ins, outs = NODE_TOPICS[node]
+            for way, topics in (("in", ins), ("out", outs)):
+                for t in topics:
+                    n = int(last[f"{way} {C.resolve(t)} messages"])
+                    assert 4000 <= n <= 5000, (name, way, t, n)  # four seconds and then some
+            assert int(last["step steps"]) >= 4000 and float(last["step execution mean [ms]"]) > 0
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        decoded = [m.ros_msg for m in mcap_ros2.read_ros2_messages(f, topics=[C.DIAGNOSTICS])]
+    assert len(decoded) == 25 and {m.status[0].name for m in decoded} == nodes
 
 
 def test_every_node_reports_its_cpu_time_and_peak_memory(flight):
@@ -74,10 +123,13 @@ def test_every_node_reports_its_cpu_time_and_peak_memory(flight):
 
 
 def _messages(bag: Path) -> dict[str, dict[int, bytes]]:
+    """The contract's messages of a bag by topic and stamp (the nodes' health, measured on the
+    wall clock and in no engine's bag, apart: ``/diagnostics`` is not among them)."""
     out: dict[str, dict[int, bytes]] = {}
     with open(next(bag.glob("*.mcap")), "rb") as f:
         for _, channel, message in make_reader(f).iter_messages():
-            out.setdefault(channel.topic, {})[message.log_time] = bytes(message.data)
+            if channel.topic != C.DIAGNOSTICS:
+                out.setdefault(channel.topic, {})[message.log_time] = bytes(message.data)
     return out
 
 

@@ -76,7 +76,9 @@ def test_a_peer_that_discovers_the_recorder_late_still_has_every_first_message_r
     assert plant.wait(timeout=120) == 0, plant.stderr.read().decode()[-2000:]
     assert recorder.wait(timeout=60) == 0, recorder.stderr.read().decode()[-2000:]
     f = read_flight(bag)
-    assert f.counts == {C.resolve(t.name): 1000 for t in C.TOPICS}, f.counts
+    assert {t: n for t, n in f.counts.items() if t != C.DIAGNOSTICS} == {
+        C.resolve(t.name): 1000 for t in C.TOPICS
+    }, f.counts
 
 
 def test_a_node_waiting_for_its_readers_says_so_and_stops_on_sigint(start_node, peer):

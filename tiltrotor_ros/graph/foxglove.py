@@ -155,6 +155,13 @@ def layout() -> dict[str, Any]:
             f"controller status bits ({bits})",
             [(_joint(C.CONTROLLER_STATUS, "position", status, "status_bits"), "status_bits")],
         ),
+        # Foxglove's diagnostics panel: every node's latest status, worst first (issue: health)
+        "DiagnosticSummary!health": {
+            "topicToRender": C.DIAGNOSTICS,
+            "pinnedIds": [],
+            "hardwareIdFilter": "",
+            "sortByLevel": True,
+        },
         "RawMessages!clock": {
             "topicPath": C.CLOCK,
             "diffEnabled": False,
@@ -174,8 +181,13 @@ def layout() -> dict[str, Any]:
             "first": {
                 "direction": "column",
                 "first": "3D!vehicle",
-                "second": "RawMessages!clock",
-                "splitPercentage": 85,
+                "second": {
+                    "direction": "row",
+                    "first": "DiagnosticSummary!health",
+                    "second": "RawMessages!clock",
+                    "splitPercentage": 65,
+                },
+                "splitPercentage": 70,
             },
             "second": {
                 "direction": "column",

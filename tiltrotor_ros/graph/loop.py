@@ -5,7 +5,8 @@ the cycles it missed (counted, never run in a burst to catch up) and the overrun
 most once per ``warn_every_s``. Statistics: the periodicity (the time between cycle starts), the
 execution time (begin to end of a cycle) and the lateness (how long after its deadline a cycle
 began), each as count, mean, standard deviation, min and max (Welford's running form, so the
-memory does not grow with the flight).
+memory does not grow with the flight), over the whole loop and, for a health report, over the
+cycles since the last one (``take_recent``, as ros2_control's recent statistics).
 
 The node that runs the loop decides what a cycle does; this object only says when one is due
 and what it cost. Tests drive it with a fake clock.
@@ -16,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass
@@ -48,6 +49,15 @@ class RunningStats:
         r = lambda v: round(v * scale, digits)  # noqa: E731
         return {"n": self.n, "mean": r(self.mean), "std": r(self.std), "min": r(self.min),
                 "max": r(self.max)}  # fmt: skip
+
+
+@dataclass
+class Recent:
+    """A window of a loop: its periodicity and execution time, and the cycles it skipped."""
+
+    periodicity: RunningStats = field(default_factory=RunningStats)
+    execution: RunningStats = field(default_factory=RunningStats)
+    missed: int = 0
 
 
 class Histogram:
@@ -117,6 +127,7 @@ class LoopClock:
         self.execution = RunningStats()
         self.lateness = RunningStats()
         self.lateness_hist = Histogram(10e-6, 2000)  # 10 us bins up to 20 ms
+        self.recent = Recent()  # since the last take_recent()
         self.late_s = 0.0  # how late the last cycle began after its deadline (skips excluded)
         self._began = -math.inf
         self._last_begin: float | None = None
@@ -151,8 +162,11 @@ class LoopClock:
         self.late_s = late - skip * self.period
         self.lateness.add(self.late_s)
         self.lateness_hist.add(self.late_s)
+        if skip:
+            self.recent.missed += skip
         if self._last_begin is not None:
             self.periodicity.add(now - self._last_begin)
+            self.recent.periodicity.add(now - self._last_begin)
         self._last_begin = now
         self._began = now
         self.cycles += 1
@@ -161,7 +175,14 @@ class LoopClock:
         return index
 
     def end(self) -> None:
-        self.execution.add(self.clock() - self._began)
+        took = self.clock() - self._began
+        self.execution.add(took)
+        self.recent.execution.add(took)
+
+    def take_recent(self) -> Recent:
+        """The cycles since the last call (a health report's window), and a new window."""
+        out, self.recent = self.recent, Recent()
+        return out
 
     def summary(self) -> dict[str, object]:
         """The figures a diagnostics report or a flight result carries (times in ms)."""

@@ -52,6 +52,38 @@ class StartupOptions:
 
 
 @dataclass(frozen=True)
+class DiagnosticsOptions:
+    """What every node reports on /diagnostics (``graph.diagnostics``) and when its level rises.
+    The periodicity thresholds are ros2_control's controller_manager defaults (mean error and
+    standard deviation of the loop's period, 5 % WARN, 10 % ERROR); the execution-time ones are
+    ours (a loop whose cycles take most of their period is about to miss deadlines)."""
+
+    diagnostics_period_s: float = declared(1.0, "publish this node's health on /diagnostics this often: "
+                                           "lockstep, in simulated time (at whole multiples of it "
+                                           "in the stamps the node handles); free-running, on the "
+                                           "host clock (0: never)", unit="s", ge=0.0, le=3600.0)  # fmt: skip
+    periodicity_warn_pct: float = declared(5.0, "free-running loops: WARN when the mean or the standard "
+                                           "deviation of the period between cycle starts, over a "
+                                           "report, is off by more than this much of the loop's "
+                                           "period (ros2_control's default)", unit="%", gt=0.0)  # fmt: skip
+    periodicity_error_pct: float = declared(10.0, "free-running loops: ERROR when the mean or the standard "
+                                            "deviation of the period is off by more than this much "
+                                            "(ros2_control's default)", unit="%", gt=0.0)  # fmt: skip
+    execution_warn_pct: float = declared(80.0, "free-running loops: WARN when the mean execution time of a "
+                                         "cycle, over a report, exceeds this much of the loop's "
+                                         "period", unit="%", gt=0.0)  # fmt: skip
+    execution_error_pct: float = declared(100.0, "free-running loops: ERROR when the mean execution time of "
+                                          "a cycle exceeds this much of the loop's period", unit="%",
+                                          gt=0.0)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+        for what in ("periodicity", "execution"):
+            if getattr(self, f"{what}_error_pct") < getattr(self, f"{what}_warn_pct"):
+                raise ValueError(f"{what}_error_pct must be >= {what}_warn_pct")
+
+
+@dataclass(frozen=True)
 class PlantOptions:
     """The plant node's own parameters."""
 
@@ -64,6 +96,8 @@ class PlantOptions:
     real_time_factor: float = declared(0.0, "pace the steps to this multiple of the wall clock (1: real "
                                        "time, for live viewing and hardware in the loop; 0: as fast as "
                                        "possible)", ge=0.0, le=1000.0)  # fmt: skip
+    diagnostics: DiagnosticsOptions = declared(default_factory=DiagnosticsOptions,
+                                               doc="health on /diagnostics")  # fmt: skip
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -95,6 +129,8 @@ class TimeOnlyOptions:
     )
     spin: SpinOptions = declared(default_factory=SpinOptions, doc="spinning")
     startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
+    diagnostics: DiagnosticsOptions = declared(default_factory=DiagnosticsOptions,
+                                               doc="health on /diagnostics")  # fmt: skip
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -105,6 +141,8 @@ class ControllerOptions:
     """The controller node's own parameters."""
 
     startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
+    diagnostics: DiagnosticsOptions = declared(default_factory=DiagnosticsOptions,
+                                               doc="health on /diagnostics")  # fmt: skip
 
     def __post_init__(self) -> None:
         fields.validate(self)
@@ -128,6 +166,8 @@ class RecorderOptions:
     spin: SpinOptions = declared(default_factory=lambda: SpinOptions(batch_period_s=PIPELINED_BATCH_S),
                                  doc="spinning")  # fmt: skip
     startup: StartupOptions = declared(default_factory=StartupOptions, doc="start-up handshake")
+    diagnostics: DiagnosticsOptions = declared(default_factory=DiagnosticsOptions,
+                                               doc="health on /diagnostics")  # fmt: skip
 
     def __post_init__(self) -> None:
         fields.validate(self)

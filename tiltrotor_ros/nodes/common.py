@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msgs_schema import contract as C
+from msgs_schema import messages as M
 from msgs_schema.contract import Qos
 
 from ..graph import resources, stacks, status
@@ -336,11 +337,32 @@ def msg_type(name: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
 
 
+class CountedPublisher:
+    """A publisher whose messages its node's health counts (``nodes.monitor``); everything else
+    is the publisher's."""
+
+    __slots__ = ("_count", "_pub", "_topic")
+
+    def __init__(self, pub: Any, count: Callable[[str], None], topic: str) -> None:
+        self._pub, self._count, self._topic = pub, count, topic
+
+    def publish(self, msg: Any) -> None:
+        self._count(self._topic)
+        self._pub.publish(msg)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._pub, name)
+
+
 def contract_publisher(node: Node, topic: str, timing: str = "lockstep") -> Any:
     """A publisher for a contract topic, with the contract's type and QoS in the ``timing`` mode
-    (publish CDR bytes)."""
+    (publish CDR bytes), counted by the node's monitor when it has one."""
     t = C.topic(topic, timing)
-    return node.create_publisher(msg_type(t.type), topic, qos_profile(t.qos))
+    pub = node.create_publisher(msg_type(t.type), topic, qos_profile(t.qos))
+    monitor = getattr(node, "monitor", None)
+    if monitor is None:
+        return pub
+    return CountedPublisher(pub, monitor.count_out, node.resolve_topic_name(topic))
 
 
 def contract_subscription(
@@ -360,10 +382,19 @@ def contract_subscription(
     container hosts several, and whichever executor path ran the callback, the user is told."""
     t = C.topic(topic, timing)
     name = node.get_name()
+    monitor = getattr(node, "monitor", None)
+    resolved = node.resolve_topic_name(topic)
+    # Lockstep: the plant's odometry is the flight's clock: a node reports when its stamp
+    # reaches the next whole period (the plant itself, on its own steps).
+    clocked = monitor is not None and topic == C.ODOM and timing == "lockstep"
 
     def guarded(*args: Any) -> None:
         try:
+            if monitor is not None:
+                monitor.count_in(resolved)
             callback(*args)
+            if clocked:
+                monitor.at(M.stamp_of(args[0]))
         except NodeFailure as exc:
             exc.node = name  # type: ignore[attr-defined]
             raise
@@ -396,6 +427,9 @@ class PublicationGate:
     def __init__(self, node: Node, publishers: dict[str, Any], startup: StartupOptions,
                  timing: str = "lockstep") -> None:  # fmt: skip
         peers = startup.peer_set
+        monitor = getattr(node, "monitor", None)
+        if monitor is not None:  # its health too: a recorder records it from the first report
+            publishers = {**publishers, C.DIAGNOSTICS: monitor.pub}
         writers = [
             Writer(node.resolve_topic_name(topic), expected_readers(topic, peers, timing),
                    pub.get_subscription_count)
@@ -403,6 +437,7 @@ class PublicationGate:
         ]  # fmt: skip
         self.gate = MatchGate(writers, startup.startup_timeout_s, warn=node.get_logger().warning)
         self.node = node
+        self.monitor = monitor
 
     def wait(self, poll: Callable[[], None] | None = None) -> None:
         """Block until matched; ``poll`` runs between looks (default: sleep 1 ms). A shutdown
@@ -427,7 +462,10 @@ class PublicationGate:
             self.node.get_logger().info(f"readers matched after {self.gate.waited_s:.2f} s")
 
     def rearm(self) -> None:
+        """A new flight: wait for its readers again; its health reports start at its stamp 0."""
         self.gate.rearm()
+        if self.monitor is not None:
+            self.monitor.rearm()
 
 
 def wait_acked(publishers: list[Any], seconds: float = 4.5) -> None:

@@ -22,6 +22,7 @@ from ..core import controller as ctl
 from ..core.params import SPIN
 from ..core.plant import OBS_SIZE
 from ..graph import messages as G
+from ..graph.diagnostics import WARN, Finding, KeyValues
 from ..graph.parameters import options_from, run_config_from
 from .common import (
     PlantWatch,
@@ -33,7 +34,8 @@ from .common import (
     wait_acked,
 )
 from .free import FreeRunner, warn_shared_memory
-from .free_controller import FreeController
+from .free_controller import FreeController, failsafe_report
+from .monitor import Monitor
 
 MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is at most 50 ahead)
 
@@ -44,6 +46,8 @@ class Controller(Node):
         p = declare_parameters(self, "controller")
         cfg = run_config_from("controller", p)
         options = options_from("controller", p)
+        self.monitor = Monitor(self, "controller", p, cfg.timing)  # before any endpoint: counted
+        self.monitor.health.probes.append(self.probe)
         self.cfg = cfg.controller
         self.params = (cfg.vehicle.kernel, cfg.controller.kernel)
         self.omega = np.array([s * cfg.initial_rotor_speed for s in SPIN])
@@ -82,7 +86,8 @@ class Controller(Node):
                                            C.CONTROLLER_STATUS: self.pub_status},
                                     options.startup, "free")  # fmt: skip
         self.free = FreeController(self, cfg, self.publish_free)
-        self.loops = self.free.loops
+        self.loops = self.free.loops + self.monitor.loop()
+        self.monitor.health.loops = lambda: [(lp.name, lp.clock) for lp in self.free.loops]
         self.watch = PlantWatch(self, on_gone=self.reset)
         for topic, cb in ((C.ODOM, self.free.on_odom), (C.TILT_SETPOINT, self.free.on_tilt),
                           (C.REFERENCE, self.free.on_reference),
@@ -126,7 +131,17 @@ class Controller(Node):
                 f"dropped stamp {oldest} ns: more than {MAX_PENDING} steps pending"
             )
 
+    def probe(self) -> tuple[KeyValues, list[Finding]]:
+        """For its health report: the stamps pending (lockstep) or the inputs' ages and the
+        fail-safe state (free: HOLD, a reference or tilt hold WARN, STOP ERROR)."""
+        if self.timing != "free":
+            n = len(self.pending)
+            found = [Finding(WARN, f"{n} stamps pending (of at most {MAX_PENDING})")] if n > MAX_PENDING // 2 else []
+            return [("pending stamps", str(n))], found
+        return failsafe_report(self.free)
+
     def step(self, stamp: int, box: dict[str, bytes]) -> None:
+        self.monitor.health.step.begin()
         _, alpha, rate = M.decode_tilt_setpoint(box[C.TILT_SETPOINT])
         _, axes = M.decode_reference(box[C.REFERENCE])
         G.obs_vector_from_odom(box[C.ODOM], self.obs)
@@ -139,6 +154,7 @@ class Controller(Node):
         self.pub_cmd.publish(G.rotor_cmd(stamp, out))
         self.pub_status.publish(G.controller_status(stamp, out))
         self.omega = out[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4].copy()
+        self.monitor.health.step.end()
 
     def close(self) -> None:
         wait_acked([self.pub_cmd, self.pub_status])

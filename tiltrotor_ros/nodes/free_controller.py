@@ -27,7 +27,17 @@ from ..core.decouplers import hover_speeds_into
 from ..core.params import SPIN
 from ..core.plant import OBS_SIZE
 from ..graph import messages as G
-from ..graph.failsafe import HOLD, REFERENCE_HOLD, STOP, TILT_HOLD, FailsafeLimits, Ladder
+from ..graph.diagnostics import ERROR, OK, WARN, Finding, KeyValues
+from ..graph.failsafe import (
+    CONTROLLER_BITS,
+    HOLD,
+    REFERENCE_HOLD,
+    STOP,
+    TILT_HOLD,
+    WAITING,
+    FailsafeLimits,
+    Ladder,
+)
 from ..graph.latest import Held
 from ..graph.loop import LoopClock
 from .free import Loop, host_ns
@@ -171,3 +181,23 @@ class FreeController:
         out[ctl.OUT_STATUS] = 0.0
         self.failsafe_commands += 1
         self.publish(now, out, bits)
+
+
+# Each fail-safe's level in a health report: a stop is an ERROR, a hold a WARN, waiting for a
+# flight's first inputs none.
+FAILSAFE_LEVELS = {STOP: ERROR, HOLD: WARN, REFERENCE_HOLD: WARN, TILT_HOLD: WARN, WAITING: OK}
+
+
+def failsafe_report(free: FreeController) -> tuple[KeyValues, list[Finding]]:
+    """The inputs' ages [ms] (the newest of each, against the host clock) and the fail-safe
+    state, for the controller's health report."""
+    state, ref, tilt = free._ages(host_ns())
+    bits = free.ladder.bits
+    on = [name for bit, name in CONTROLLER_BITS.items() if bits & bit]
+    values = [(f"age {what} [ms]", "" if math.isinf(age) else f"{age * 1e3:.2f}")
+              for what, age in (("odom", state), ("reference", ref), ("tilt_setpoint", tilt))]  # fmt: skip
+    values += [("fail-safe", ",".join(on) or "none"),
+               ("fail-safe commands", str(free.failsafe_commands)), ("steps", str(free.steps))]  # fmt: skip
+    found = [Finding(FAILSAFE_LEVELS[bit], f"fail-safe {name} engaged")
+             for bit, name in CONTROLLER_BITS.items() if bits & bit and FAILSAFE_LEVELS[bit]]  # fmt: skip
+    return values, found

@@ -32,6 +32,7 @@ from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError
 
 from ..bag.writer import BagExistsError, BagWriter
+from ..graph.diagnostics import WARN, Finding, KeyValues
 from ..graph.parameters import options_from
 from .common import (
     EXIT_BAD_INPUT,
@@ -44,6 +45,7 @@ from .common import (
     run_node,
     stop_on_sigterm,
 )
+from .monitor import Monitor
 
 
 class Recorder(Node):
@@ -51,8 +53,11 @@ class Recorder(Node):
         super().__init__("recorder")
         p = declare_parameters(self, "recorder")
         o = options_from("recorder", p)
+        self.monitor = Monitor(self, "recorder", p, str(p["timing"]))  # before any endpoint
+        self.monitor.health.probes.append(self.probe)
         self.peers = o.startup.peer_set | {"sim_node"}
-        self.waited: list[tuple[str, Any]] = []  # (topic, reader) to match before recorder_ready
+        # (topic, reader, writers) to match before recorder_ready
+        self.waited: list[tuple[str, Any, int]] = []
         self.plant_gone_s = o.plant_gone_s
         self.drain_s = max(o.drain_s, o.plant_gone_s)
         self.batching = Batching(p)
@@ -91,7 +96,9 @@ class Recorder(Node):
                 lambda data, topic=topic, read=read: self.on_message(topic, data, read),
             )
             if t in C.TOPICS and t.publisher in self.peers:
-                self.waited.append((topic, sub))
+                self.waited.append((topic, sub, 1))
+            elif t.name == C.DIAGNOSTICS:  # every node of the flight has a writer, this one too
+                self.waited.append((topic, sub, len(self.peers | {"recorder"})))
         if self.timing == "lockstep":
             self.pub_ready = contract_publisher(self, C.RECORDER_READY)
             self.ready_timer = self.create_timer(0.005, self.say_ready_once_matched)
@@ -106,7 +113,7 @@ class Recorder(Node):
         self.get_logger().info(f"recording {len(C.topics(self.timing))} topics to {self.bag.path}")
 
     def say_ready_once_matched(self) -> None:
-        if any(sub.get_publisher_count() < 1 for _, sub in self.waited):
+        if any(sub.get_publisher_count() < n for _, sub, n in self.waited):
             return
         self.ready_timer.cancel()
         self.pub_ready.publish(M.flight_start(0))
@@ -129,8 +136,9 @@ class Recorder(Node):
             received = int(info.get("received_timestamp") or time.time_ns())
             sent = int(info.get("source_timestamp") or stamp)
             self.bag.write(topic, stamp, bytes(data), log_time=received, publish_time=sent)
-        self.last_message = time.monotonic()
         self.counts[topic] = self.counts.get(topic, 0) + 1
+        if topic != C.DIAGNOSTICS:  # (the peers' health goes on between flights: not the flight's)
+            self.last_message = time.monotonic()
         # (The plant is "seen" only on the graph: a message can arrive before this node's graph
         # cache lists the plant's writer, and a plant not listed yet is not a plant gone.)
 
@@ -159,6 +167,15 @@ class Recorder(Node):
         # messages came but the plant never showed on the graph (a flight shorter than this
         # node's discovery), and nothing for drain_s: that flight is over
         return bool(self.counts) and not present and not self.watch.seen and quiet >= self.drain_s
+
+    def probe(self) -> tuple[KeyValues, list[Finding]]:
+        """For its health report: the messages recorded and (free) what the middleware said it
+        lost (a WARN when it grew)."""
+        values = [("bag", str(self.bag.path)), ("bag messages", str(sum(self.counts.values())))]
+        lost = sum(self.lost.values())
+        new, self._lost_reported = lost - getattr(self, "_lost_reported", 0), lost
+        found = [Finding(WARN, f"{new} messages lost by the middleware")] if new else []
+        return [*values, ("messages lost", str(lost))], found
 
     def on_lost(self, topic: str, info: Any) -> None:
         self.lost[topic] = self.lost.get(topic, 0) + int(getattr(info, "total_count_change", 1))

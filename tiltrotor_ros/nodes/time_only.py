@@ -15,6 +15,7 @@ from msgs_schema import messages as M
 from ..config import RunConfig
 from ..core import jit
 from ..core.timebase import time_of
+from ..graph.diagnostics import WARN, Finding, KeyValues
 from ..graph.loop import LoopClock
 from ..graph.parameters import options_from, run_config_from
 from .common import (
@@ -29,6 +30,7 @@ from .common import (
     wait_acked,
 )
 from .free import FreeRunner, Loop, host_ns, steady_of, warn_shared_memory
+from .monitor import Monitor
 
 
 class TimeOnlyNode(Node):
@@ -43,6 +45,8 @@ class TimeOnlyNode(Node):
         super().__init__(self.NAME)
         p = declare_parameters(self, self.NAME)
         options = options_from(self.NAME, p)
+        self.monitor = Monitor(self, self.NAME, p, str(p["timing"]))  # before any endpoint
+        self.monitor.health.probes.append(self.probe)
         # The model's kernels run interpreted (the same source and numbers) unless this process
         # has numba loaded anyway (a container with the plant): a node of its own then never
         # loads numba and LLVM, which would triple its memory for a few microseconds per message.
@@ -63,7 +67,9 @@ class TimeOnlyNode(Node):
             self.lead_ns = round(cfg.free.set_point_lead_s * 1e9)
             self.end_ns = int(p["steps"]) * cfg.dt_ns  # 0: until the plant is gone
             self.t0_ns: int | None = None
-            self.loops = [Loop(self.NAME, self.tick)]
+            self.loops = [Loop(self.NAME, self.tick), *self.monitor.loop()]
+            self.monitor.health.loops = lambda: [(lp.name, lp.clock) for lp in self.loops[:1]
+                                                 if lp.clock is not None]  # fmt: skip
             contract_subscription(self, C.FLIGHT_START, self.on_flight_start, "free")
         else:
             contract_subscription(self, C.ODOM, self.on_odom)
@@ -87,8 +93,21 @@ class TimeOnlyNode(Node):
 
     def on_odom(self, data: bytes) -> None:
         self.gate.wait()  # a flight's first answer: only once every reader of it is matched
+        step = self.monitor.health.step
+        step.begin()
         for stamp in self.lookahead.stamps(M.stamp_of(data)):
             self.pub.publish(self.message(stamp, time_of(stamp)))
+        step.end()
+
+    def probe(self) -> tuple[KeyValues, list[Finding]]:
+        """Free-running: the values skipped because their stamp had passed (WARN when any were
+        in this report's window)."""
+        if self.timing != "free":
+            return [], []
+        skipped = getattr(self, "skipped", 0)
+        new, self._skipped_reported = skipped - getattr(self, "_skipped_reported", 0), skipped
+        found = [Finding(WARN, f"{new} values skipped (their stamps had passed)")] if new else []
+        return [("values skipped", str(skipped))], found
 
     # -- free-running ---------------------------------------------------------------------
     def on_flight_start(self, data: bytes) -> None:
