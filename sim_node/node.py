@@ -16,7 +16,6 @@ import sys
 import time
 
 import numpy as np
-from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
@@ -51,6 +50,7 @@ from tiltrotor_ros.nodes.common import (
     wait_acked,
 )
 from tiltrotor_ros.nodes.free import FreeRunner, warn_shared_memory
+from tiltrotor_ros.nodes.managed import ManagedNode
 from tiltrotor_ros.nodes.monitor import Monitor
 
 from .free_plant import FreePlant
@@ -90,9 +90,13 @@ class Pacing:
         }
 
 
-class SimNode(Node):
+class SimNode(ManagedNode):
+    KIND = "sim_node"
+
     def __init__(self) -> None:
         super().__init__("sim_node")
+
+    def configure(self) -> None:
         p = declare_parameters(self, "sim_node")
         self.cfg = run_config_from("sim_node", p)
         self.options = options_from("sim_node", p)
@@ -217,6 +221,9 @@ class SimNode(Node):
             self.executor.spin_once(timeout_sec=min(0.1, timeout))
 
     def fly(self) -> int:
+        """The flight, once the node is active (at once when it autostarted)."""
+        if not self.wait_active():
+            return EXIT_OK
         if self.timing == "free":
             return self.fly_free()
         self.wait_for_peers()
@@ -308,7 +315,7 @@ class SimNode(Node):
         self.pub_odom.publish(G.odom(stamp, obs))
         self.pub_clock.publish(M.clock(stamp))
 
-    def close(self) -> None:
+    def finish(self) -> None:
         if self.timing == "free":
             wait_acked(self.free_publishers)
             return

@@ -98,7 +98,7 @@ def test_the_bag_holds_each_nodes_health_once_per_simulated_second(flight):
     for name, reports in seen.items():
         assert [st for st, _ in reports] == [k * 10**9 for k in range(5)], name
         last = reports[-1][1]
-        assert last["lifecycle state"] == "unmanaged" and last["timing"] == "lockstep"
+        assert last["lifecycle state"] == "active" and last["timing"] == "lockstep"
         assert last["report"] == "5"
         node = name.rsplit("/", 1)[1]
         if node in NODE_TOPICS:

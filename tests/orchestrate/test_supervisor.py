@@ -273,3 +273,28 @@ def test_a_cancelled_teardown_watchdog_ends_nothing():
     """)
     r = subprocess.run([*CHILD, prog], capture_output=True, text=True, timeout=50)
     assert r.returncode == 0 and "still here" in r.stdout, (r.returncode, r.stderr)
+
+
+def test_a_domain_leased_by_another_process_is_not_this_ones_leak():
+    """Reported (a soak run beside other test runs): ``held`` named a domain the soak's flights
+    had released and a concurrent run had leased since; with ``by`` only our own count."""
+    from tiltrotor_ros.orchestrate.domains import DomainLease, held
+
+    prog = textwrap.dedent("""
+        import sys, time
+        from tiltrotor_ros.orchestrate.domains import DomainLease
+        with DomainLease() as d:
+            print(d.id, flush=True)
+            time.sleep(60)
+    """)
+    other = subprocess.Popen([*CHILD, prog], stdout=subprocess.PIPE, text=True)
+    try:
+        theirs = int(other.stdout.readline())
+        assert held({theirs}) == [theirs]  # someone holds it
+        assert held({theirs}, by=os.getpid()) == []  # not us
+        with DomainLease() as mine:
+            assert held({mine.id, theirs}, by=os.getpid()) == [mine.id]
+        assert held({mine.id}, by=os.getpid()) == []
+    finally:
+        other.kill()
+        other.wait()

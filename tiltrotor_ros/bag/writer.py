@@ -282,6 +282,10 @@ class BagWriter:
         tmp.write_text(text)
         os.replace(tmp, self.path / "metadata.yaml")
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def close(self) -> None:
         """Finish the MCAP (summary, footer) and write ``metadata.yaml``. Idempotent."""
         if self._closed:

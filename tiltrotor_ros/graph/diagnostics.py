@@ -130,6 +130,7 @@ class Health:
         self.state = UNMANAGED
         self.inputs: dict[str, int] = {}
         self.outputs: dict[str, int] = {}
+        self.dropped: dict[str, int] = {}  # publications not made while inactive
         self.step = StepTimes()
         self.loops: Callable[[], Iterable[tuple[str, LoopClock]]] = lambda: ()
         self.probes: list[Probe] = []
@@ -147,6 +148,10 @@ class Health:
 
     def count_out(self, topic: str) -> None:
         self.outputs[topic] = self.outputs.get(topic, 0) + 1
+
+    def count_dropped(self, topic: str) -> None:
+        """A publication the node did not make because it was inactive."""
+        self.dropped[topic] = self.dropped.get(topic, 0) + 1
 
     def due(self, stamp_ns: int) -> bool:
         """Lockstep: whether a report is due at this stamp (the first at the first stamp, then
@@ -178,6 +183,8 @@ class Health:
                 values += [(f"{key} messages", str(n)),
                            (f"{key} rate [Hz]", f"{(n - self._seen.get(key, 0)) / span:.1f}")]  # fmt: skip
                 self._seen[key] = n
+        for topic in sorted(self.dropped):
+            values.append((f"not published (inactive) {topic}", str(self.dropped[topic])))
         loops = list(self.loops())
         if (self.timing == "lockstep" or not loops) and self.step.steps:
             window = self.step.take_recent()

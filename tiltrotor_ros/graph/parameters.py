@@ -41,6 +41,9 @@ class StartupOptions:
         60.0, "wall time to wait for the peers to appear and their readers to match", unit="s",
         gt=0.0,
     )  # fmt: skip
+    autostart: bool = declared(True, "configure and activate the node at start (its lifecycle: false "
+                               "waits, unconfigured, for a lifecycle manager: ros2 lifecycle set "
+                               "<node> configure, then activate)")  # fmt: skip
 
     def __post_init__(self) -> None:
         fields.validate(self)

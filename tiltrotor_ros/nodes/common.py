@@ -70,14 +70,18 @@ _PTYPES = {
 }
 
 
-def declare_parameters(node: Node, node_kind: str) -> dict[str, Any]:
-    """Declare every parameter of ``node_kind`` with a descriptor; return their values."""
+def declare_parameters(node: Node, node_kind: str, only: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Declare every parameter of ``node_kind`` (or those named in ``only``) with a descriptor;
+    return their values."""
     out = {}
     for p in NODE_PARAMS[node_kind]:
+        if only and p.name not in only:
+            continue
         desc = p.description + (f" (one of: {', '.join(p.choices)})" if p.choices else "")
         d = ParameterDescriptor(description=desc, type=_PTYPES[p.kind], read_only=True)
         try:
-            node.declare_parameter(p.name, p.default, d)
+            if not node.has_parameter(p.name):  # (a managed node configured again: declared)
+                node.declare_parameter(p.name, p.default, d)
             v = node.get_parameter(p.name).value
         except Exception as exc:  # type mismatch, uninitialized, ... from the params file
             raise NodeFailure(
@@ -338,16 +342,21 @@ def msg_type(name: str) -> Any:
 
 
 class CountedPublisher:
-    """A publisher whose messages its node's health counts (``nodes.monitor``); everything else
-    is the publisher's."""
+    """A publisher whose messages its node's health counts (``nodes.monitor``) and that
+    publishes only while its node is active (a managed node: ``nodes.managed``); everything
+    else is the publisher's."""
 
-    __slots__ = ("_count", "_pub", "_topic")
+    __slots__ = ("_monitor", "_pub", "_topic")
 
-    def __init__(self, pub: Any, count: Callable[[str], None], topic: str) -> None:
-        self._pub, self._count, self._topic = pub, count, topic
+    def __init__(self, pub: Any, monitor: Any, topic: str) -> None:
+        self._pub, self._monitor, self._topic = pub, monitor, topic
 
     def publish(self, msg: Any) -> None:
-        self._count(self._topic)
+        m = self._monitor
+        if not m.active:  # an inactive node publishes nothing of the contract's
+            m.count_dropped(self._topic)
+            return
+        m.count_out(self._topic)
         self._pub.publish(msg)
 
     def __getattr__(self, name: str) -> Any:
@@ -362,7 +371,7 @@ def contract_publisher(node: Node, topic: str, timing: str = "lockstep") -> Any:
     monitor = getattr(node, "monitor", None)
     if monitor is None:
         return pub
-    return CountedPublisher(pub, monitor.count_out, node.resolve_topic_name(topic))
+    return CountedPublisher(pub, monitor, node.resolve_topic_name(topic))
 
 
 def contract_subscription(

@@ -12,7 +12,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
@@ -35,14 +34,19 @@ from .common import (
 )
 from .free import FreeRunner, warn_shared_memory
 from .free_controller import FreeController, failsafe_report
+from .managed import ManagedNode
 from .monitor import Monitor
 
 MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is at most 50 ahead)
 
 
-class Controller(Node):
+class Controller(ManagedNode):
+    KIND = "controller"
+
     def __init__(self) -> None:
         super().__init__("controller")
+
+    def configure(self) -> None:
         p = declare_parameters(self, "controller")
         cfg = run_config_from("controller", p)
         options = options_from("controller", p)
@@ -103,7 +107,8 @@ class Controller(Node):
         self.pub_status.publish(G.controller_status(stamp, out))
 
     def after_messages(self) -> None:
-        self.free.after_messages()
+        if self.configured:
+            self.free.after_messages()
 
     def reset(self) -> None:
         """A new flight starts from the initial rotor speeds with nothing pending."""
@@ -156,12 +161,14 @@ class Controller(Node):
         self.omega = out[ctl.OUT_CMD0 : ctl.OUT_CMD0 + 4].copy()
         self.monitor.health.step.end()
 
-    def close(self) -> None:
+    def finish(self) -> None:
         wait_acked([self.pub_cmd, self.pub_status])
 
 
 def spin(node: Controller) -> int:
     """Lockstep: the executor's callbacks do everything; free: the watchdog loop as well."""
+    if not node.wait_configured():
+        return 0
     if node.timing == "free":
         FreeRunner(node.executor, [node]).run(until=lambda: False)
         return 0

@@ -38,6 +38,7 @@ class Monitor:
         # Made even when reports are off (period 0): a recorder waits for every node's writer.
         t = C.topic(C.DIAGNOSTICS, timing)
         self.pub = node.create_publisher(msg_type(t.type), t.name, qos_profile(t.qos))
+        self.active = True  # (a managed node sets it with its state)
         node.monitor = self  # type: ignore[attr-defined]
 
     # -- what contract_publisher / contract_subscription call ----------------------------
@@ -46,6 +47,10 @@ class Monitor:
 
     def count_in(self, topic: str) -> None:
         self.health.count_in(topic)
+
+    def count_dropped(self, topic: str) -> None:
+        """A publication dropped because the node is inactive."""
+        self.health.count_dropped(topic)
 
     def at(self, stamp_ns: int) -> None:
         """Lockstep: the flight is at ``stamp_ns`` (an odometry handled, a step begun): a report
@@ -73,6 +78,12 @@ class Monitor:
         clock = LoopClock(self.health.options.diagnostics_period_s, name="diagnostics")
         clock.start(time.monotonic() + clock.period)
         return [Loop("diagnostics", lambda index: self._report_free(), clock, priority=9)]
+
+    def timer(self) -> None:
+        """Free-running, for a node without loops of its own (the recorder): the reports on an
+        rclpy timer of the host clock instead."""
+        if self.timing == "free" and self.health.enabled:
+            self.node.create_timer(self.health.options.diagnostics_period_s, self._report_free)
 
     def _report_free(self) -> None:
         self.pub.publish(M.diagnostic_array(host_ns(), [self.health.status()]))

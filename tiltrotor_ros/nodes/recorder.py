@@ -25,7 +25,6 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from msgs_schema import contract as C
 from msgs_schema import messages as M
@@ -45,16 +44,22 @@ from .common import (
     run_node,
     stop_on_sigterm,
 )
+from .managed import ManagedNode
 from .monitor import Monitor
 
 
-class Recorder(Node):
+class Recorder(ManagedNode):
+    KIND = "recorder"
+
     def __init__(self) -> None:
         super().__init__("recorder")
+
+    def configure(self) -> None:
         p = declare_parameters(self, "recorder")
         o = options_from("recorder", p)
         self.monitor = Monitor(self, "recorder", p, str(p["timing"]))  # before any endpoint
         self.monitor.health.probes.append(self.probe)
+        self.monitor.timer()  # free-running: its reports on the host clock (lockstep: per stamp)
         self.peers = o.startup.peer_set | {"sim_node"}
         # (topic, reader, writers) to match before recorder_ready
         self.waited: list[tuple[str, Any, int]] = []
@@ -125,6 +130,8 @@ class Recorder(Node):
         stamp_of: Callable[[bytes], int] = M.stamp_of,
         info: dict[str, int] | None = None,
     ) -> None:
+        if not self.active:  # (inactive: it records nothing)
+            return
         try:
             stamp = stamp_of(data)
         except CdrError:
@@ -150,6 +157,8 @@ class Recorder(Node):
     def done(self) -> bool:
         """The plant has gone away and everything it caused has arrived (or, after ``drain_s``
         of silence, will not)."""
+        if not self.configured:
+            return False
         present = self.watch.check()
         quiet = time.monotonic() - self.last_message
         if self.watch.gone_for() >= self.plant_gone_s and quiet >= self.plant_gone_s:
@@ -180,7 +189,13 @@ class Recorder(Node):
     def on_lost(self, topic: str, info: Any) -> None:
         self.lost[topic] = self.lost.get(topic, 0) + int(getattr(info, "total_count_change", 1))
 
-    def close(self) -> None:
+    def release(self) -> None:
+        """Cleanup: the bag is finalized (a configure after it needs a new bag path)."""
+        self.finish()
+
+    def finish(self) -> None:
+        if self.bag.closed:  # (released by a cleanup already)
+            return
         if self.timing == "free":
             self.bag.add_metadata("tiltrotor_recorder", {"message_lost": json.dumps(self.lost)})
         self.bag.close()

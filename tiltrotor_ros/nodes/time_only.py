@@ -7,8 +7,6 @@ value whose stamp has passed when the loop wakes late is skipped and counted, no
 
 from __future__ import annotations
 
-from rclpy.node import Node
-
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 
@@ -30,10 +28,11 @@ from .common import (
     wait_acked,
 )
 from .free import FreeRunner, Loop, host_ns, steady_of, warn_shared_memory
+from .managed import ManagedNode
 from .monitor import Monitor
 
 
-class TimeOnlyNode(Node):
+class TimeOnlyNode(ManagedNode):
     """Subclasses set ``NAME`` and ``TOPIC``, build their model from their part of the run in
     ``setup(cfg)``, give their free-running rate in ``rate_hz(cfg)`` and encode one stamp's
     message in ``message(stamp, t)`` (t: the flight's time of that stamp [s])."""
@@ -42,7 +41,10 @@ class TimeOnlyNode(Node):
     TOPIC = ""
 
     def __init__(self) -> None:
+        self.KIND = self.NAME
         super().__init__(self.NAME)
+
+    def configure(self) -> None:
         p = declare_parameters(self, self.NAME)
         options = options_from(self.NAME, p)
         self.monitor = Monitor(self, self.NAME, p, str(p["timing"]))  # before any endpoint
@@ -151,13 +153,15 @@ class TimeOnlyNode(Node):
     def after_messages(self) -> None:
         pass
 
-    def close(self) -> None:
+    def finish(self) -> None:
         if getattr(self, "skipped", 0):
             self.get_logger().info(f"{self.skipped} values skipped: their stamps had passed "
                                    "when the loop woke")  # fmt: skip
         wait_acked([self.pub])
 
     def spin(self) -> int:
+        if not self.wait_configured():
+            return 0
         if self.timing == "free":
             FreeRunner(self.executor, [self]).run(until=lambda: False)
             return 0

@@ -51,9 +51,11 @@ class DomainLease:
             self._fd = None
 
 
-def held(domains: set[int]) -> list[int]:
+def held(domains: set[int], by: int | None = None) -> list[int]:
     """Which of ``domains`` someone holds now (their lock is taken): after a flight, none of its
-    own should be (a leak check; other flights on the machine may hold other domains)."""
+    own should be (a leak check). With ``by``, only those that process holds (Linux: the
+    holder's pid in ``/proc/locks``): another flight on the machine may have leased one of the
+    same ids since (seen: a soak test's check failed on a domain a concurrent run had leased)."""
     out = []
     for d in sorted(domains):
         path = LOCK_DIR / f"{d}.lock"
@@ -64,7 +66,24 @@ def held(domains: set[int]) -> list[int]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             fcntl.flock(fd, fcntl.LOCK_UN)
         except OSError:
-            out.append(d)
+            if by is None or by in _holders(path):
+                out.append(d)
         finally:
             os.close(fd)
+    return out
+
+
+def _holders(path: Path) -> set[int]:
+    """The pids holding a flock on ``path`` (``/proc/locks``; empty where there is none)."""
+    st = path.stat()
+    inode = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    try:
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return set()
+    out = set()
+    for line in lines:
+        f = line.split()
+        if len(f) >= 6 and f[1] == "FLOCK" and f[5] == inode:
+            out.add(int(f[4]))
     return out

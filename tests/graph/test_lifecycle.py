@@ -1,0 +1,106 @@
+"""The nodes' lifecycle (``nodes.managed``), driven through the standard lifecycle services as
+``ros2 lifecycle set`` and a lifecycle manager drive them."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+
+from msgs_schema import contract as C
+from msgs_schema import messages as M
+from tiltrotor_ros.nodes.common import contract_publisher, contract_subscription
+
+from .conftest import NS
+
+pytestmark = pytest.mark.graph
+
+
+def _call(peer, node: str, srv, request, timeout: float = 60.0):
+    client = peer.node.create_client(srv, f"{NS}/{node}/{'change_state' if srv is ChangeState else 'get_state'}")
+    try:
+        assert peer.spin_until(client.service_is_ready, timeout), f"no lifecycle service on {node}"
+        future = client.call_async(request)
+        assert peer.spin_until(future.done, timeout), f"{node} did not answer"
+        return future.result()
+    finally:
+        peer.node.destroy_client(client)
+
+
+def change(peer, node: str, label: str) -> bool:
+    return _call(peer, node, ChangeState, ChangeState.Request(transition=Transition(label=label))).success
+
+
+def state(peer, node: str) -> str:
+    return _call(peer, node, GetState, GetState.Request()).current_state.label
+
+
+def test_a_managed_start_waits_unconfigured_and_a_failed_configure_is_one_line(start_node, peer):
+    p = start_node("gait_scheduler", autostart=False, gait="nonsense", peers="")
+    assert state(peer, "gait_scheduler") == "unconfigured"
+    assert not change(peer, "gait_scheduler", "configure")
+    assert state(peer, "gait_scheduler") == "unconfigured"  # a failed transition, still serving
+    assert p.poll() is None
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    err = err.decode()
+    assert p.returncode == 0, err
+    assert "configure failed: parameter gait='nonsense': must be one of" in err, err
+    assert "Traceback" not in err
+
+
+def test_with_autostart_a_bad_parameter_still_ends_the_node_with_status_2(start_node):
+    p = start_node("gait_scheduler", gait="nonsense", peers="")
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and "parameter gait='nonsense'" in err.decode() and "Traceback" not in err.decode()
+
+
+def test_an_inactive_node_publishes_nothing_but_its_health_and_activate_resumes(start_node, peer):
+    """Free-running gait scheduler fed a flight start by a fake plant: deactivate stops its set
+    points (none arrive while it is inactive; its health says it is inactive and counts what it
+    did not publish), activate resumes them."""
+    got: list[int] = []
+    health: list[dict[str, str]] = []
+
+    def on_health(data: bytes) -> None:
+        for s in M.decode_diagnostic_array(data)[1]:
+            if s["name"] == f"{NS}/gait_scheduler":
+                health.append(s["values"])
+
+    start_node("gait_scheduler", timing="free", peers="", diagnostics_period_s=0.2)
+    contract_subscription(peer.node, C.TILT_SETPOINT, lambda d: got.append(M.stamp_of(d)), "free")
+    contract_subscription(peer.node, C.DIAGNOSTICS, on_health, "free")
+    start = contract_publisher(peer.node, C.FLIGHT_START, "free")
+    assert state(peer, "gait_scheduler") == "active"
+    start.publish(M.flight_start(time.time_ns() + 100_000_000))
+    assert peer.spin_until(lambda: len(got) > 200), "no set points"
+    assert change(peer, "gait_scheduler", "deactivate")
+    peer.spin_until(lambda: False, 0.5)  # what was on its way arrives
+    n = len(got)
+    peer.spin_until(lambda: False, 1.5)
+    assert len(got) == n, f"{len(got) - n} set points while inactive"
+    assert state(peer, "gait_scheduler") == "inactive"
+    assert peer.spin_until(lambda: bool(health) and health[-1]["lifecycle state"] == "inactive", 30)
+    assert peer.spin_until(
+        lambda: int(health[-1].get(f"not published (inactive) {NS}/{C.TILT_SETPOINT}", 0)) > 0, 30
+    )
+    assert change(peer, "gait_scheduler", "activate")
+    assert peer.spin_until(lambda: len(got) > n + 200), "no set points after activate"
+    assert peer.spin_until(lambda: health[-1]["lifecycle state"] == "active", 30)
+
+
+def test_cleanup_releases_and_configure_makes_it_again(start_node, peer):
+    """A lockstep gait scheduler: cleanup destroys its endpoints (the graph loses its
+    set-point writer), configure makes them again."""
+    start_node("gait_scheduler", peers="")
+    topic = f"{NS}/{C.TILT_SETPOINT}"
+    assert peer.spin_until(lambda: peer.node.count_publishers(topic) == 1)
+    assert change(peer, "gait_scheduler", "deactivate") and change(peer, "gait_scheduler", "cleanup")
+    assert state(peer, "gait_scheduler") == "unconfigured"
+    assert peer.spin_until(lambda: peer.node.count_publishers(topic) == 0)
+    assert change(peer, "gait_scheduler", "configure") and change(peer, "gait_scheduler", "activate")
+    assert peer.spin_until(lambda: peer.node.count_publishers(topic) == 1)
+    assert state(peer, "gait_scheduler") == "active"
