@@ -9,7 +9,10 @@ A supervisor (``orchestrate.supervisor``) starts each node with two environment 
   SIGTERM when that process ends (``PR_SET_PDEATHSIG``), so no node outlives a supervisor that
   is killed (SIGKILL, OOM, a closed terminal); the recorder finalizes its bag on SIGTERM.
 
-Without them (``ros2 run``) both are no-ops.
+Without them ``report`` is a no-op. ``die_with_parent()`` then applies to a node whose parent is
+a ``ros2 run`` wrapper (its ``/proc/PPID/cmdline``): ros2run only waits for its child and passes
+no SIGTERM on, so ``kill $(jobs -p)`` in a shell would end the wrappers and leave the nodes
+serving for ever. A node started directly from a shell (``nohup node &``) is not tied to it.
 """
 
 from __future__ import annotations
@@ -58,16 +61,53 @@ def supervised() -> bool:
     return bool(os.environ.get(PARENT_PID))
 
 
-def die_with_parent() -> None:
-    """SIGTERM this process when the supervisor that started it ends (Linux); exit at once if
-    it already has."""
+def is_ros2_run(argv: list[str]) -> bool:
+    """Whether ``argv`` is a ``ros2 run`` command line: ``ros2 [OPTIONS] run ...``, or the same
+    through its interpreter (``/usr/bin/python3 /opt/ros/jazzy/bin/ros2 run ...``)."""
+    words = list(argv)
+    if words and os.path.basename(words[0]).startswith("python"):
+        words = words[1:]
+        while words and words[0].startswith("-"):  # the interpreter's options
+            words = words[1:]
+    if not words or os.path.basename(words[0]) != "ros2":
+        return False
+    rest = [w for w in words[1:] if not w.startswith("-")]  # ros2's own options
+    return bool(rest) and rest[0] == "run"
+
+
+def _cmdline(pid: int) -> list[str]:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            raw = f.read()
+    except OSError:
+        return []
+    return [a.decode(errors="replace") for a in raw.split(b"\0") if a]
+
+
+def _parent_to_die_with() -> int | None:
+    """The pid whose end must end this process: the supervisor's, else a ``ros2 run`` parent's."""
     parent = os.environ.get(PARENT_PID)
-    if not parent or not sys.platform.startswith("linux"):
+    if parent:
+        try:
+            return int(parent)
+        except ValueError:
+            return None
+    ppid = os.getppid()
+    return ppid if ppid > 1 and is_ros2_run(_cmdline(ppid)) else None
+
+
+def die_with_parent() -> None:
+    """SIGTERM this process when the supervisor that started it, or the ``ros2 run`` wrapper it
+    runs under, ends (Linux); exit at once if it already has."""
+    if not sys.platform.startswith("linux"):
+        return
+    parent = _parent_to_die_with()
+    if parent is None:
         return
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
     except (OSError, AttributeError):  # pragma: no cover - no prctl
         return
-    if os.getppid() != int(parent):  # it died before we could ask
+    if os.getppid() != parent:  # it died before we could ask
         os.kill(os.getpid(), signal.SIGTERM)
