@@ -21,6 +21,30 @@ setup() {
     # Non-editable on purpose: the ROS data files (ament index marker, lib/<pkg>/ executables)
     # are installed only by a regular install.
     "$VENV/bin/python" -m pip install -q --disable-pip-version-check ".[$1]"
+    case ",$1," in *,ros,*) ros2cli ;; esac
+}
+
+# The real ROS 2 command line (`ros2 run`, `ros2 topic`, ...: not on PyPI) from a local copy of
+# ros2cli's jazzy sources with its install.sh: ../shared/ros2cli, or the folder TILTROTOR_ROS2CLI
+# names. Installed once (a minute or two), when that folder is there and the environment has no
+# `ros2` yet; without it, set-up goes on and the tests that need `ros2` skip, saying why.
+ros2cli() {
+    local src=${TILTROTOR_ROS2CLI:-../shared/ros2cli}
+    if [ -x "$VENV/bin/ros2" ] && "$VENV/bin/python" -c "import ros2run, ros2param" 2>/dev/null; then
+        return 0
+    fi
+    if [ ! -f "$src/install.sh" ]; then
+        if [ -n "${TILTROTOR_ROS2CLI:-}" ]; then
+            echo "dev.sh: TILTROTOR_ROS2CLI=$src has no install.sh" >&2
+            exit 2
+        fi
+        return 0
+    fi
+    echo "dev.sh: installing the ROS 2 command line (ros2) from $src" >&2
+    local log
+    log=$(mktemp)
+    bash "$src/install.sh" "$VENV" >"$log" 2>&1 || { cat "$log" >&2; rm -f "$log"; exit 1; }
+    rm -f "$log"
 }
 
 usage() {

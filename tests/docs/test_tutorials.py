@@ -1,6 +1,8 @@
 """Every tutorial's commands, run as written: each page's shell blocks in order in one bash, in a
 scratch folder laid out as a fresh clone after the quick start (``tutorial.scratch``). Each page
-must succeed without a traceback and leave what it says it does."""
+must succeed without a traceback, leave what it says it does, and leave no process running. A
+page that calls ``ros2`` runs the real ROS 2 command line, and is skipped (saying why) where
+there is none."""
 
 from __future__ import annotations
 
@@ -9,8 +11,9 @@ from pathlib import Path
 
 import pytest
 
+from ..ros2cli import NO_ROS2, ros2_cli
 from .pages import shell_blocks, tutorials
-from .tutorial import run_page, scratch
+from .tutorial import LINGER_S, calls_ros2, run_page, scratch
 
 # Per tutorial: files the page makes, and text its commands print (what the page's text blocks show).
 EXPECT: dict[str, tuple[list[str], list[str]]] = {
@@ -64,6 +67,8 @@ def test_the_tutorial_runs_as_written(page: str, tmp_path: Path, domain: int):
 
     prefix = package_prefix(sys.prefix)
     assert prefix is not None, "tiltrotor_ros must be installed (not editable) to run the tutorials"
+    if calls_ros2(page) and ros2_cli() is None:
+        pytest.skip(NO_ROS2)
     env = scratch(tmp_path, prefix)
     ran = run_page(page, tmp_path, env, domain=domain)
     tail = ran.output[-6000:]
@@ -74,6 +79,9 @@ def test_the_tutorial_runs_as_written(page: str, tmp_path: Path, domain: int):
         assert (tmp_path / f).exists(), (f, tail)
     for t in texts:
         assert t in ran.output, (t, tail)
+    # (`kill $(jobs -p)` under the real `ros2 run` ends the wrappers only: before the nodes died
+    # with their wrapper, the controller, gait scheduler and reference generator served on.)
+    assert not ran.left, f"still running {LINGER_S:.0f} s after the page's shell exited: {ran.left}"
     # (No check that "ROS_DOMAIN_ID=42" is absent from the output: run_page replaced the page's
     # domain with the test's, and `fly` leases a free domain of its own, which may be 42; a full
     # run failed on exactly that.)
