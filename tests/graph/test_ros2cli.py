@@ -167,6 +167,13 @@ def test_ros2_param_get_reads_a_running_nodes_parameters(graph: Graph):
     assert out.strip() == f"Double value is: {kp}", out
 
 
+def test_ros2_lifecycle_get_says_each_node_is_active(graph: Graph):
+    """Every node is a lifecycle node (autostarted: configured and active)."""
+    for kind in SERVING:
+        out = graph.until(["lifecycle", "get", f"{NS}/{kind}"], lambda o: "active" in o)
+        assert out.split()[0] == "active", (kind, out)
+
+
 def test_ros2_topic_hz_measures_the_odometry_and_the_plant_dies_with_its_ros2_run(graph: Graph):
     """A lockstep flight long enough to measure (its length only an upper bound: it is ended as
     soon as ``hz`` has reported), then its ``ros2 run`` killed: the plant stops with it."""
@@ -177,6 +184,8 @@ def test_ros2_topic_hz_measures_the_odometry_and_the_plant_dies_with_its_ros2_ru
     try:
         assert plant.out.wait_for("flying", timeout=START_S), plant.out.wait_closed(1)[-3000:]
         assert hz_out.wait_for("window: 50", timeout=240), hz_out.wait_closed(1)[-3000:]
+        # every node's health, a standard message the CLI prints (one per simulated second)
+        health = graph.cli("topic", "echo", "--once", C.DIAGNOSTICS, timeout=240)
     finally:
         hz.send_signal(signal.SIGINT)
         text = hz_out.wait_closed(timeout=60)
@@ -186,6 +195,9 @@ def test_ros2_topic_hz_measures_the_odometry_and_the_plant_dies_with_its_ros2_ru
         out = plant.stop()
     rates = [float(m) for m in re.findall(r"average rate: ([0-9.]+)", text)]
     assert rates and all(r > 0 for r in rates), text[-3000:]
+    assert health.returncode == 0, health.stderr
+    assert re.search(rf"name: {NS}/(sim_node|gait_scheduler|reference_generator|controller)", health.stdout)
+    assert "key: lifecycle state" in health.stdout and "value: active" in health.stdout, health.stdout
     assert "flight complete" not in out  # ended by its wrapper's death, not by its length
     assert "[resources]" in out, out[-3000:]  # its clean stop ran to the end (then it exited)
     for r in graph.runs[: len(SERVING)]:
