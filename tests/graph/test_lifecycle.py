@@ -48,7 +48,7 @@ def test_a_managed_start_waits_unconfigured_and_a_failed_configure_is_one_line(s
     _, err = p.communicate(timeout=60)
     err = err.decode()
     assert p.returncode == 0, err
-    assert "configure failed: parameter gait='nonsense': must be one of" in err, err
+    assert "configure of gait_scheduler failed: parameter gait='nonsense': must be one of" in err, err
     assert "Traceback" not in err
 
 

@@ -108,7 +108,7 @@ class ManagedNode(LifecycleNode):
             EXIT_BAD_INPUT if isinstance(exc, (ValueError, TypeError)) else EXIT_FAILURE)
         text = str(exc) if isinstance(exc, NodeFailure) else (
             f"bad parameters: {exc}" if code == EXIT_BAD_INPUT else f"{type(exc).__name__}: {exc}")
-        self._failure = NodeFailure(f"{what} failed: {text}", code)
+        self._failure = NodeFailure(f"{what} of {self.get_name()} failed: {text}", code)
         if not self.autostart:  # (autostarted: run_nodes logs it, once, and exits with it)
             self.get_logger().error(str(self._failure))
         return FAILURE
