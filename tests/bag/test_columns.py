@@ -22,7 +22,7 @@ from msgs_schema import cdr
 from msgs_schema import contract as C
 from msgs_schema import messages as M
 from msgs_schema.msgdef import schema_text
-from tiltrotor_ros.bag import layouts, per_message, reader, records
+from tiltrotor_ros.bag import chunks, layouts, per_message, reader, records
 from tiltrotor_ros.bag.engine_bag import simulate_to_bag
 from tiltrotor_ros.bag.evaluate import evaluate
 from tiltrotor_ros.bag.reader import BagError, read_flight
@@ -101,6 +101,41 @@ def test_damaged_and_cut_bags_read_as_before(engine_bag, tmp_path, seed):
         assert str(got.value) == str(exc)
         return
     assert_same_flight(read_flight(bag), want)
+
+
+class _Blocks(reader.Sink):
+    keeps = False
+
+    def __init__(self) -> None:
+        self.sizes: list[int] = []
+
+    def block(self, block: reader.Block) -> None:
+        self.sizes.append(len(block))
+
+
+def test_a_sink_that_keeps_no_block_gets_a_run_of_chunks_as_one_block(engine_bag, monkeypatch):
+    monkeypatch.setattr(chunks, "BATCH", 1 << 40)
+    sink, kept = _Blocks(), reader.MessageTable()
+    bag = reader.scan(engine_bag, sink, threads=2)
+    assert bag.chunks >= 2 and sink.sizes == [sum(bag.counts.values())]
+    assert len(reader.scan(engine_bag, kept, threads=2).table.blocks) == bag.chunks  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize("batch", [1, 3 << 19])  # one chunk a buffer; two
+@pytest.mark.parametrize("seed", range(12))
+def test_damaged_bags_read_in_shared_buffers_as_before(
+    engine_bag, tmp_path, monkeypatch, batch, seed
+):
+    monkeypatch.setattr(chunks, "BATCH", batch)
+    bag = _damaged(engine_bag, tmp_path / "bag", seed)
+    try:
+        want = per_message.read_flight(bag)
+    except BagError as exc:
+        with pytest.raises(BagError) as got:
+            read_flight(bag, threads=2)
+        assert str(got.value) == str(exc)
+        return
+    assert_same_flight(read_flight(bag, threads=2), want)
 
 
 # ---- bags whose messages do not all share one layout ------------------------------------------

@@ -18,10 +18,11 @@ A missing file, one that is not MCAP, a foreign profile, or a bag without the me
 evaluation needs raises ``BagError`` with a one-line message.
 
 Speed (issue 24): the scan hands each chunk's messages to a ``Sink`` as arrays (``Block``) as it
-reads them; chunks are decompressed and CRC-checked ahead of it on a few threads (``_Prefetch``)
-and their records framed by a compiled walk (``records``). ``read_flight`` decodes each block by
-column (``layouts``: numpy, or one compiled pass, over the chunk's bytes) and keeps only the
-numbers, so it never holds the uncompressed bag; ``scan_bag`` keeps every message
+reads them; chunks are decompressed, CRC-checked and their records framed by a compiled walk
+(``records``) ahead of it on a few threads (``chunks.Prefetch``; for a sink that keeps no block,
+consecutive chunks go into one buffer and are handed on as one block). ``read_flight`` decodes
+each block by column (``layouts``: numpy, or one compiled pass, over the chunk's bytes) and
+keeps only the numbers, so it never holds the uncompressed bag; ``scan_bag`` keeps every message
 (``MessageTable``). ``per_message.read_flight`` is the old path, kept as the reference.
 """
 
@@ -31,17 +32,14 @@ import mmap
 import os
 import re
 import struct
-import threading
 import zlib
 from collections import Counter
 from collections.abc import Iterable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import zstandard
 from mcap.opcode import Opcode as Op
 from mcap.records import Channel, Schema
 
@@ -50,14 +48,16 @@ from msgs_schema import messages as M
 from msgs_schema.cdr import CdrError  # noqa: F401 (re-exported: callers catch it from here)
 
 from . import records
+from .chunks import THREADS as _THREADS
+from .chunks import Bad as _Bad
+from .chunks import ChunkHead as _ChunkHead
+from .chunks import Inflated, Prefetch, inflate_walk
 from .layouts import Columns, Const, Decoder, Fallback, Piece, Source, View, assemble
 
 MAGIC = b"\x89MCAP0\r\n"
 _REC = struct.Struct("<BQ")  # record: opcode, body length [bytes]
 _MSG = struct.Struct("<HIQQ")  # message: channel id, sequence, log time [ns], publish time [ns]
 _FOOTER = 9 + 20  # footer record size [bytes]
-_MAX_CHUNK = 1 << 30  # largest uncompressed chunk believed [bytes]
-_PIECE = 1 << 20  # decompression step when a zstd frame does not state its size [bytes]
 _KNOWN = frozenset(int(op) for op in Op)
 # Opcodes a resync may land on: records with enough structure that a run of damaged or compressed
 # bytes does not pass for one, followed by another (not Message, which has none).
@@ -68,10 +68,6 @@ _NO_MESSAGES = frozenset(_KNOWN - {Op.CHUNK, Op.MESSAGE})
 
 class BagError(ValueError):
     """A bag that cannot be evaluated; the message is one line."""
-
-
-class _Bad(Exception):
-    """A record that does not parse; the message says why, as one phrase."""
 
 
 def _messages_text(n: int | None) -> str:
@@ -308,17 +304,6 @@ class _Cursor:
             raise _Bad("the record's length disagrees with its fields")
 
 
-@dataclass(frozen=True)
-class _ChunkHead:
-    start: int  # message start time [ns]
-    end: int  # message end time [ns]
-    size: int  # uncompressed size [bytes]
-    crc: int  # CRC32 of the uncompressed data; 0: none
-    compression: str
-    data: int  # offset of the compressed data
-    length: int  # compressed size [bytes]
-
-
 def _parse(op: int, c: _Cursor) -> Any:
     """Parse (and check) one record body; returns what the scan uses of it, else None."""
     if op == Op.CHUNK:
@@ -391,11 +376,11 @@ def _check_other(op: int, c: _Cursor) -> None:
 
 
 def _chunk_records(
-    raw: bytes, pos: int = 0, size: int | None = None
+    raw: Any, pos: int = 0, size: int | None = None, known: dict | None = None
 ) -> tuple[list[Schema], list[Channel], list[tuple[int, int, int, int]]]:
     """The schemas, channels and messages (channel id, log time [ns], data offset, data length)
     in ``raw[pos:size]`` (a chunk's uncompressed data), record by record; raises ``_Bad`` if
-    any record in it does not parse."""
+    any record in it does not parse (``known``: see ``_parse_known``)."""
     schemas: list[Schema] = []
     channels: list[Channel] = []
     msgs: list[tuple[int, int, int, int]] = []
@@ -414,10 +399,22 @@ def _chunk_records(
             cid, _, log_time, _ = msg(raw, body)
             append((cid, log_time, body + 22, n - 22))
         elif op == Op.SCHEMA or op == Op.CHANNEL:
-            rec_ = _parse(op, _Cursor(raw, body, end))
+            rec_ = _parse_known(op, raw, body, end, known)
             (schemas if op == Op.SCHEMA else channels).append(rec_)
         pos = end
     return schemas, channels, msgs
+
+
+def _parse_known(op: int, raw: Any, body: int, end: int, known: dict | None) -> Any:
+    """``_parse`` of a schema or channel record, taken from ``known`` when the same record (the
+    same bytes) was parsed before: a writer repeats them in every chunk."""
+    if known is None:
+        return _parse(op, _Cursor(raw, body, end))
+    key = (op, bytes(raw[body:end]))
+    got = known.get(key)
+    if got is None:
+        got = known[key] = _parse(op, _Cursor(raw, body, end))
+    return got
 
 
 _WALK_ERRORS = {
@@ -427,23 +424,26 @@ _WALK_ERRORS = {
 }
 
 
-def _walked_records(raw: bytes, walked: tuple) -> tuple[list[Schema], list[Channel], Block]:
+_SCHEMA, _CHANNEL, _MESSAGE = int(Op.SCHEMA), int(Op.CHANNEL), int(Op.MESSAGE)
+
+
+def _walked_records(
+    raw: Any, walked: tuple, u8: np.ndarray | None = None, known: dict | None = None
+) -> tuple[list[Schema], list[Channel], Block]:
     """What ``_chunk_records`` reads from a chunk (the same records, the same first error),
-    from the compiled walk of its records (``records.walk``)."""
+    from the compiled walk of its records (``records.walk``); ``u8``: ``raw`` as uint8."""
     ops, starts, lengths, cids, logs, err, _ = walked
     schemas: list[Schema] = []
     channels: list[Channel] = []
-    for i in np.flatnonzero((ops == Op.SCHEMA) | (ops == Op.CHANNEL)).tolist():
+    for i in np.flatnonzero((ops == _SCHEMA) | (ops == _CHANNEL)).tolist():
         op, body = int(ops[i]), int(starts[i])
-        rec = _parse(op, _Cursor(raw, body, body + int(lengths[i])))
+        rec = _parse_known(op, raw, body, body + int(lengths[i]), known)
         (schemas if op == Op.SCHEMA else channels).append(rec)
     if err:
         raise _Bad(_WALK_ERRORS[err])
-    msg = ops == Op.MESSAGE
-    block = Block(
-        raw, np.frombuffer(raw, dtype=np.uint8), cids[msg], logs[msg], starts[msg], lengths[msg]
-    )
-    return schemas, channels, block
+    msg = ops == _MESSAGE
+    u8 = np.frombuffer(raw, dtype=np.uint8) if u8 is None else u8
+    return schemas, channels, Block(raw, u8, cids[msg], logs[msg], starts[msg], lengths[msg])
 
 
 @dataclass
@@ -459,22 +459,40 @@ class Block:
     lengths: np.ndarray  # int64
 
     @classmethod
-    def of(cls, raw: bytes, msgs: list[tuple[int, int, int, int]]) -> Block:
+    def of(
+        cls, raw: Any, msgs: list[tuple[int, int, int, int]], u8: np.ndarray | None = None
+    ) -> Block:
         a = np.array(msgs, dtype=np.int64).reshape(-1, 4)
-        return cls(raw, np.frombuffer(raw, dtype=np.uint8), a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+        u8 = np.frombuffer(raw, dtype=np.uint8) if u8 is None else u8
+        return cls(raw, u8, a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+
+    @classmethod
+    def joined(cls, blocks: list[Block]) -> Block:
+        """Blocks over one buffer (consecutive chunks, ``chunks.Prefetch``) as one block."""
+        if len(blocks) == 1:
+            return blocks[0]
+        arrays = [np.concatenate([getattr(b, k) for b in blocks])
+                  for k in ("cids", "log_times", "starts", "lengths")]  # fmt: skip
+        return cls(blocks[0].raw, blocks[0].u8, *arrays)
 
     def __len__(self) -> int:
         return len(self.cids)
 
     def data(self, i: int) -> bytes:
         s = int(self.starts[i])
-        return self.raw[s : s + int(self.lengths[i])]
+        return bytes(self.raw[s : s + int(self.lengths[i])])
 
 
 class Sink:
     """Where a scan delivers the messages it reads, block by block in file order (see
     ``MessageTable`` for one that keeps them, ``read_flight`` and ``tables.read`` for ones that
-    decode each block as it comes and keep only the numbers)."""
+    decode each block as it comes and keep only the numbers).
+
+    ``keeps``: whether the sink holds on to a block's bytes after ``block`` returns. A sink that
+    does not lets the scan decompress consecutive chunks into one buffer and hand them on as one
+    block (``raw`` then a view of that buffer)."""
+
+    keeps = True
 
     def start(self, scan: Any) -> None:
         """Called once before the first block, with the scan (its channels so far)."""
@@ -506,104 +524,6 @@ class MessageTable(Sink):
         return out
 
 
-_THREADS = min(4, os.cpu_count() or 1)  # chunks decompressed (and checked) at once
-try:  # ISA-L's CRC32 (optional: pip install isal): the same checksum, about 8x faster than zlib's
-    from isal.isal_zlib import crc32 as _crc32
-except ImportError:  # pragma: no cover - depends on the environment
-    _crc32 = zlib.crc32
-_tls = threading.local()
-
-
-def _zstd() -> zstandard.ZstdDecompressor:
-    d = getattr(_tls, "zstd", None)
-    if d is None:
-        d = _tls.zstd = zstandard.ZstdDecompressor()
-    return d
-
-
-def _inflate(buf: Any, head: _ChunkHead) -> tuple[bytes, int]:
-    """A chunk's uncompressed data and its CRC32; raises ``_Bad`` (safe in any thread: the
-    decompression and the CRC release the GIL)."""
-    data = buf[head.data : head.data + head.length]
-    if head.size > _MAX_CHUNK:
-        raise _Bad(f"implausible uncompressed size {head.size}")
-    try:
-        if head.compression == "":
-            raw = bytes(data)
-        elif head.compression == "zstd":
-            raw = _unzstd(data, head.size)
-        elif head.compression == "lz4":
-            import lz4.frame
-
-            raw = lz4.frame.decompress(data)
-        else:
-            raise _Bad(f"unknown compression {head.compression!r}")
-    except (zstandard.ZstdError, RuntimeError, ValueError) as exc:  # lz4: RuntimeError
-        raise _Bad(f"decompression failed ({exc})".replace("\n", " ")) from None
-    if len(raw) != head.size:
-        raise _Bad("the uncompressed size disagrees with the chunk's")
-    return raw, _crc32(raw)
-
-
-def _inflate_walk(buf: Any, head: _ChunkHead, walk: bool) -> tuple[bytes, int, tuple | None]:
-    """``_inflate`` and, with ``walk``, the compiled walk of the chunk's records (both run
-    without the GIL: the reader's threads do them while its main thread decodes)."""
-    raw, crc = _inflate(buf, head)
-    return raw, crc, records.walk(np.frombuffer(raw, dtype=np.uint8)) if walk else None
-
-
-def _unzstd(data: bytes, size: int) -> bytes:
-    if zstandard.frame_content_size(data) == size:
-        return _zstd().decompress(data)
-    out = bytearray()
-    reader = _zstd().stream_reader(data)
-    while piece := reader.read(_PIECE):
-        out += piece
-        if len(out) > size:
-            break
-    return bytes(out)
-
-
-class _Prefetch:
-    """Decompresses the chunks the summary lists ahead of the scan, on ``threads`` threads, a
-    few at a time (memory stays bounded); the scan takes each result when it reaches the chunk,
-    and inflates inline any chunk that is not the one planned there."""
-
-    def __init__(
-        self, buf: Any, plan: list[tuple[int, _ChunkHead]], threads: int, walk: bool
-    ) -> None:
-        self.buf, self.plan, self.walk = buf, plan, walk
-        self.heads = dict(plan)
-        self.pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="bag-inflate")
-        self.window = 2 * threads + 2
-        self.next = 0
-        self.futures: dict[int, Future] = {}
-        self._fill()
-
-    def _fill(self) -> None:
-        while len(self.futures) < self.window and self.next < len(self.plan):
-            pos, head = self.plan[self.next]
-            self.futures[pos] = self.pool.submit(_inflate_walk, self.buf, head, self.walk)
-            self.next += 1
-
-    def take(self, pos: int, head: _ChunkHead) -> tuple[bytes, int, tuple | None] | None:
-        """The planned result for the chunk at ``pos`` (raises its ``_Bad``), or None."""
-        for p in [p for p in self.futures if p < pos]:  # passed by (skipped, resynced)
-            self.futures.pop(p).cancel()
-        f = self.futures.pop(pos, None)
-        if f is None or self.heads.get(pos) != head:
-            if f is not None:
-                f.cancel()
-            return None
-        self._fill()
-        return f.result()
-
-    def close(self) -> None:
-        for f in self.futures.values():
-            f.cancel()
-        self.pool.shutdown(wait=True)
-
-
 # ---- the scan ---------------------------------------------------------------------------------
 
 
@@ -617,7 +537,9 @@ class _Scan:
         self.walk = compiled and records.walker() is not None
         self.counts: Counter[int] = Counter()  # messages read per channel id
         self.loose: list[tuple[int, int, bytes]] = []  # messages outside chunks, not yet handed on
-        self.prefetch: _Prefetch | None = None
+        self.prefetch: Prefetch | None = None
+        self.held: list[Block] = []  # blocks of chunks over one buffer, not yet handed on
+        self.known: dict[tuple[int, bytes], Any] = {}  # schema and channel records parsed
         sink.start(self)
         self.skipped: list[Skip] = []
         self.profile: str | None = None
@@ -735,16 +657,17 @@ class _Scan:
         self.expect, self.pending = {}, None
         try:
             got = self.prefetch.take(pos, head) if self.prefetch is not None else None
-            raw, crc, walked = got if got is not None else _inflate_walk(self.buf, head, False)
+            inf = got if got is not None else inflate_walk(self.buf, head, False)
+            crc = inf.crc
             if head.crc and crc != head.crc:
                 raise _Bad("CRC mismatch")
+            stop = inf.offset + inf.size
             if self.walk:
-                if walked is None:
-                    walked = records.walk(np.frombuffer(raw, dtype=np.uint8))
-                schemas, channels, block = _walked_records(raw, walked)
+                walked = inf.walked or records.walk(inf.u8, inf.offset, stop)
+                schemas, channels, block = _walked_records(inf.raw, walked, inf.u8, self.known)
             else:
-                schemas, channels, msgs = _chunk_records(raw)
-                block = Block.of(raw, msgs)
+                schemas, channels, msgs = _chunk_records(inf.raw, inf.offset, stop, self.known)
+                block = Block.of(inf.raw, msgs, inf.u8)
         except _Bad as exc:
             messages = self._indexed_messages(pos, pos + 1) if pos in self.index else None
             skip = Skip("a damaged chunk", pos, end - pos, str(exc), messages)
@@ -769,8 +692,23 @@ class _Scan:
             self.first_seen.setdefault(cid, pos)
         self._flush()
         self.counts.update(counts)
-        self.sink.block(block)
+        self._deliver(block, inf)
         self.chunks += 1
+
+    def _deliver(self, block: Block, inf: Inflated) -> None:
+        """Hand a chunk's block to the sink; one over a buffer that holds the next chunks too is
+        held until they have been read (``_hand_on``: the run as one block)."""
+        if self.held and (not inf.shared or block.raw is not self.held[-1].raw):
+            self._hand_on()
+        if inf.shared:
+            self.held.append(block)
+        else:
+            self.sink.block(block)
+
+    def _hand_on(self) -> None:
+        if self.held:
+            held, self.held = self.held, []
+            self.sink.block(Block.joined(held))
 
     def channel(self, cid: int) -> tuple[str, str] | None:
         """(topic, type) of a channel as known so far, None when no record declares it yet."""
@@ -783,6 +721,7 @@ class _Scan:
     def _flush(self) -> None:
         """Hand the messages read outside chunks so far to the sink (file order)."""
         if self.loose:
+            self._hand_on()
             datas = [d for _, _, d in self.loose]
             starts = np.cumsum([0] + [len(d) for d in datas[:-1]])
             raw = b"".join(datas)
@@ -910,6 +849,7 @@ class _Scan:
 
     def contents(self) -> BagContents:
         self._flush()
+        self._hand_on()
         channels = {**self.summary_channels, **self.channels}
         schemas = {**self.summary_schemas, **self.schemas}
         undeclared = {cid: n for cid, n in self.counts.items() if cid not in channels}
@@ -941,7 +881,7 @@ class _Scan:
         stop = self.summary()
         if self.threads > 1 and len(self.index) > 1:
             plan = [(pos, h) for pos in sorted(self.index) if (h := self._chunk_head(pos, stop))]
-            self.prefetch = _Prefetch(buf, plan, self.threads, self.walk)
+            self.prefetch = Prefetch(buf, plan, self.threads, self.walk, not self.sink.keeps)
         try:
             self.scan(8, stop)
         finally:
@@ -1156,6 +1096,8 @@ class _FlightSink(Sink):
     """Decodes the flight's topics block by block as the scan reads them (nothing else is
     kept). A channel is decoded as what it is when its block arrives; ``consistent`` tells at
     the end whether the bag's final channel records agree (else the flight is read again)."""
+
+    keeps = False
 
     def __init__(self, resolve: Any = None) -> None:
         self.resolve = resolve  # cid -> (topic, type) | None; None: ask the scan

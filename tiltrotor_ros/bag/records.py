@@ -77,16 +77,18 @@ def walker() -> Any:
 
 
 def walk(
-    u8: np.ndarray,
+    u8: np.ndarray, pos: int = 0, size: int | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int]:
     """(opcodes, body starts, body lengths, channel ids, log times [ns], error code, error
-    position) of the records in ``u8`` (see ``_walk``), with the compiled walker."""
+    position) of the records in ``u8[pos:size]`` (see ``_walk``; offsets in ``u8``), with the
+    compiled walker."""
     fn = walker()
+    size = len(u8) if size is None else size
     none = np.empty(0, dtype=np.int64)
-    count, _, _ = fn(u8, 0, len(u8), none.astype(np.uint8), none, none, none, none)
+    count, _, _ = fn(u8, pos, size, none.astype(np.uint8), none, none, none, none)
     ops = np.empty(count, dtype=np.uint8)
     starts, lengths, cids, logs = (np.zeros(count, dtype=np.int64) for _ in range(4))
-    count, err, at = fn(u8, 0, len(u8), ops, starts, lengths, cids, logs)
+    count, err, at = fn(u8, pos, size, ops, starts, lengths, cids, logs)
     return ops, starts, lengths, cids, logs, int(err), int(at)
 
 

@@ -313,6 +313,8 @@ class BagTables:
 class _TablesSink(Sink):
     """Decodes every channel whose type has a vendored definition, block by block."""
 
+    keeps = False
+
     def __init__(self) -> None:
         self.scan: Any = None
         self.decoders: dict[int, Decoder] = {}

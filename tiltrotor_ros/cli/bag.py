@@ -85,6 +85,8 @@ def _scan_times(path: str) -> tuple[BagContents, tuple[int, int] | None]:
     from ..bag.reader import Sink, scan
 
     class Times(Sink):
+        keeps = False
+
         def __init__(self) -> None:
             self.span: dict[int, tuple[int, int]] = {}
 
