@@ -57,6 +57,7 @@ from .layouts import Columns, Const, Decoder, Fallback, Piece, Source, View, ass
 MAGIC = b"\x89MCAP0\r\n"
 _REC = struct.Struct("<BQ")  # record: opcode, body length [bytes]
 _MSG = struct.Struct("<HIQQ")  # message: channel id, sequence, log time [ns], publish time [ns]
+_INDEX = struct.Struct("<HI")  # message index: channel id, entries' length [bytes]
 _FOOTER = 9 + 20  # footer record size [bytes]
 _KNOWN = frozenset(int(op) for op in Op)
 # Opcodes a resync may land on: records with enough structure that a run of damaged or compressed
@@ -311,8 +312,11 @@ def _parse(op: int, c: _Cursor) -> Any:
         compression = c.text()
         n = c.u64()
         head = _ChunkHead(start, end, size, crc, compression, c.skip(n), n)
-    elif op == Op.MESSAGE_INDEX:
-        channel, n = c.u16(), c.u32()
+    elif op == Op.MESSAGE_INDEX:  # (one unpack: a chunk has one of these per channel)
+        if c.end - c.pos < 6:
+            raise _Bad("a field runs past the end of its record")
+        channel, n = _INDEX.unpack_from(c.buf, c.pos)
+        c.pos += 6
         if n % 16:
             raise _Bad("a message index's length is not a whole number of entries")
         c.skip(n)
@@ -376,11 +380,11 @@ def _check_other(op: int, c: _Cursor) -> None:
 
 
 def _chunk_records(
-    raw: Any, pos: int = 0, size: int | None = None, known: dict | None = None
+    raw: Any, pos: int = 0, size: int | None = None
 ) -> tuple[list[Schema], list[Channel], list[tuple[int, int, int, int]]]:
     """The schemas, channels and messages (channel id, log time [ns], data offset, data length)
     in ``raw[pos:size]`` (a chunk's uncompressed data), record by record; raises ``_Bad`` if
-    any record in it does not parse (``known``: see ``_parse_known``)."""
+    any record in it does not parse."""
     schemas: list[Schema] = []
     channels: list[Channel] = []
     msgs: list[tuple[int, int, int, int]] = []
@@ -399,22 +403,10 @@ def _chunk_records(
             cid, _, log_time, _ = msg(raw, body)
             append((cid, log_time, body + 22, n - 22))
         elif op == Op.SCHEMA or op == Op.CHANNEL:
-            rec_ = _parse_known(op, raw, body, end, known)
+            rec_ = _parse(op, _Cursor(raw, body, end))
             (schemas if op == Op.SCHEMA else channels).append(rec_)
         pos = end
     return schemas, channels, msgs
-
-
-def _parse_known(op: int, raw: Any, body: int, end: int, known: dict | None) -> Any:
-    """``_parse`` of a schema or channel record, taken from ``known`` when the same record (the
-    same bytes) was parsed before: a writer repeats them in every chunk."""
-    if known is None:
-        return _parse(op, _Cursor(raw, body, end))
-    key = (op, bytes(raw[body:end]))
-    got = known.get(key)
-    if got is None:
-        got = known[key] = _parse(op, _Cursor(raw, body, end))
-    return got
 
 
 _WALK_ERRORS = {
@@ -424,24 +416,21 @@ _WALK_ERRORS = {
 }
 
 
-_SCHEMA, _CHANNEL, _MESSAGE = int(Op.SCHEMA), int(Op.CHANNEL), int(Op.MESSAGE)
-
-
 def _walked_records(
-    raw: Any, walked: tuple, u8: np.ndarray | None = None, known: dict | None = None
+    raw: Any, walked: tuple, u8: np.ndarray | None = None
 ) -> tuple[list[Schema], list[Channel], Block]:
     """What ``_chunk_records`` reads from a chunk (the same records, the same first error),
     from the compiled walk of its records (``records.walk``); ``u8``: ``raw`` as uint8."""
     ops, starts, lengths, cids, logs, err, _ = walked
     schemas: list[Schema] = []
     channels: list[Channel] = []
-    for i in np.flatnonzero((ops == _SCHEMA) | (ops == _CHANNEL)).tolist():
+    for i in np.flatnonzero((ops == Op.SCHEMA) | (ops == Op.CHANNEL)).tolist():
         op, body = int(ops[i]), int(starts[i])
-        rec = _parse_known(op, raw, body, body + int(lengths[i]), known)
+        rec = _parse(op, _Cursor(raw, body, body + int(lengths[i])))
         (schemas if op == Op.SCHEMA else channels).append(rec)
     if err:
         raise _Bad(_WALK_ERRORS[err])
-    msg = ops == _MESSAGE
+    msg = ops == Op.MESSAGE
     u8 = np.frombuffer(raw, dtype=np.uint8) if u8 is None else u8
     return schemas, channels, Block(raw, u8, cids[msg], logs[msg], starts[msg], lengths[msg])
 
@@ -539,7 +528,6 @@ class _Scan:
         self.loose: list[tuple[int, int, bytes]] = []  # messages outside chunks, not yet handed on
         self.prefetch: Prefetch | None = None
         self.held: list[Block] = []  # blocks of chunks over one buffer, not yet handed on
-        self.known: dict[tuple[int, bytes], Any] = {}  # schema and channel records parsed
         sink.start(self)
         self.skipped: list[Skip] = []
         self.profile: str | None = None
@@ -664,9 +652,9 @@ class _Scan:
             stop = inf.offset + inf.size
             if self.walk:
                 walked = inf.walked or records.walk(inf.u8, inf.offset, stop)
-                schemas, channels, block = _walked_records(inf.raw, walked, inf.u8, self.known)
+                schemas, channels, block = _walked_records(inf.raw, walked, inf.u8)
             else:
-                schemas, channels, msgs = _chunk_records(inf.raw, inf.offset, stop, self.known)
+                schemas, channels, msgs = _chunk_records(inf.raw, inf.offset, stop)
                 block = Block.of(inf.raw, msgs, inf.u8)
         except _Bad as exc:
             messages = self._indexed_messages(pos, pos + 1) if pos in self.index else None
