@@ -9,6 +9,8 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # configure and activate the node at start (its lifecycle: false waits, unconfigured, for a lifecycle manager: ros2 lifecycle set <node> configure, then activate)
+    autostart: true
     # wall time to wait for a step's rotor_cmd / tilt_setpoint [s]
     watchdog_timeout_s: 10.0
     # publish the vehicle's 3D markers (vehicle_markers) this often, in simulated time, with the reference (0: not at all) [Hz]
@@ -80,6 +82,8 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # configure and activate the node at start (its lifecycle: false waits, unconfigured, for a lifecycle manager: ros2 lifecycle set <node> configure, then activate)
+    autostart: true
     # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
     diagnostics_period_s: 1.0
     # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
@@ -121,6 +125,8 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # configure and activate the node at start (its lifecycle: false waits, unconfigured, for a lifecycle manager: ros2 lifecycle set <node> configure, then activate)
+    autostart: true
     # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
     diagnostics_period_s: 1.0
     # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
@@ -148,6 +154,8 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # configure and activate the node at start (its lifecycle: false waits, unconfigured, for a lifecycle manager: ros2 lifecycle set <node> configure, then activate)
+    autostart: true
     # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
     diagnostics_period_s: 1.0
     # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]
@@ -235,6 +243,8 @@
     peers: "gait_scheduler,reference_generator,controller"
     # wall time to wait for the peers to appear and their readers to match [s]
     startup_timeout_s: 60.0
+    # configure and activate the node at start (its lifecycle: false waits, unconfigured, for a lifecycle manager: ros2 lifecycle set <node> configure, then activate)
+    autostart: true
     # publish this node's health on /diagnostics this often: lockstep, in simulated time (at whole multiples of it in the stamps the node handles); free-running, on the host clock (0: never) [s]
     diagnostics_period_s: 1.0
     # free-running loops: WARN when the mean or the standard deviation of the period between cycle starts, over a report, is off by more than this much of the loop's period (ros2_control's default) [%]

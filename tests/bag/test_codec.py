@@ -326,8 +326,31 @@ def test_every_encoder_is_covered():
     public = {n for n, f in vars(M).items() if callable(f) and getattr(f, "__module__", "") == M.__name__
               and not n.startswith("_") and not n.startswith("decode") and n not in
               ("split_stamp", "join_stamp", "stamp_of", "stamp_of_marker_array", "stamp_reader")}  # fmt: skip
-    assert public == set(ENCODERS)
+    assert public == set(ENCODERS) | {"diagnostic_array"}  # (its own test below: not per step)
     assert {t for t, *_ in ENCODERS.values()} == set(CONTRACT_TYPES)
+
+
+DIAG_STATUS = st.tuples(st.integers(0, 3), TEXT, TEXT, TEXT,
+                        st.lists(st.tuples(TEXT, TEXT), max_size=4))  # fmt: skip
+
+
+@SETTINGS
+@given(stamp=STAMP, statuses=st.lists(DIAG_STATUS, max_size=4))
+def test_the_health_array_is_the_standard_diagnostic_array(stamp, statuses):
+    """``diagnostic_array`` (each node's /diagnostics): rosbags reads it and writes the same
+    bytes back, rclpy reads the same values, and our decoder gives back what went in."""
+    _, deserialize = rclpy_api()
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    ours = M.diagnostic_array(stamp, statuses)
+    d = rosbags_round_trip(M.DIAGNOSTIC_ARRAY_T, ours)
+    assert d["header"]["stamp"] == _time(stamp)
+    msg = deserialize(ours, DiagnosticArray)
+    got = [(s.level[0], s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+           for s in msg.status]  # fmt: skip
+    assert got == [(lv, n, m, h, list(kv)) for lv, n, m, h, kv in statuses]
+    st_, decoded = M.decode_diagnostic_array(ours)
+    assert st_ == stamp and [x["name"] for x in decoded] == [x[1] for x in statuses]
 
 
 @pytest.mark.parametrize("kind", list(ENCODERS))

@@ -39,6 +39,7 @@ def test_each_writer_needs_the_contracts_readers_among_the_flights_nodes_and_the
         C.ROTOR_CMD: 2,  # plant, recorder
         C.CONTROLLER_STATUS: 1,
         C.VEHICLE_MARKERS: 1,
+        C.DIAGNOSTICS: 1,  # every node's health: the recorder's
     }
     # Without a recorder nothing waits for one; the plant is always part of a flight.
     assert expected_readers(C.TILT_SETPOINT, ()) == 1
