@@ -111,6 +111,10 @@ def test_the_bag_holds_each_nodes_health_once_per_simulated_second(flight):
     with open(next(bag.glob("*.mcap")), "rb") as f:
         decoded = [m.ros_msg for m in mcap_ros2.read_ros2_messages(f, topics=[C.DIAGNOSTICS])]
     assert len(decoded) == 25 and {m.status[0].name for m in decoded} == nodes
+    ev = cli("eval", str(bag), "--json")
+    assert ev.returncode == 0, ev.stderr
+    health = json.loads(ev.stdout)["health"]
+    assert (health["reports"], set(health["nodes"]), health["episodes"]) == (25, nodes, [])
 
 
 def test_every_node_reports_its_cpu_time_and_peak_memory(flight):

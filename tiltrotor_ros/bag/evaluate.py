@@ -19,6 +19,7 @@ from ..core.metrics import (
     rms_error,
     sup_error,
 )
+from .health import health_episodes
 from .reader import Flight
 
 
@@ -90,6 +91,8 @@ def evaluate(
         "corrupt": f.corrupt,
         "skipped": [s.as_dict() for s in f.skipped],
         "message_counts": f.counts,
+        # the nodes' health as recorded (bag.health: WARN / ERROR episodes; None: not recorded)
+        "health": None if f.diagnostics is None else health_episodes(f.diagnostics),
         "status": status,
         "divergence": diverged.to_dict() if diverged else None,
     }

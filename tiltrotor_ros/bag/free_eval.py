@@ -40,6 +40,7 @@ from ..core.metrics import (
     sup_error,
 )
 from ..graph.failsafe import CONTROLLER_BITS, PLANT_BITS
+from .health import health_episodes
 from .reader import BagError, mcap_file
 from .tables import BagTables, read
 
@@ -186,6 +187,8 @@ def evaluate_free(
     # should; those are not the flight's
     out["failsafe_episodes"] = [e for e in episodes if e["from_s"] < cfg.duration_s]
     out["after_flight_episodes"] = [e for e in episodes if e["from_s"] >= cfg.duration_s]
+    # the nodes' health as recorded (times from the flight's t = 0; None: not recorded)
+    out["health"] = None if tables.diagnostics is None else health_episodes(tables.diagnostics, t0)
     return out
 
 

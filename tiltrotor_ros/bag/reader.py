@@ -188,6 +188,9 @@ class Flight:
     tilt_setpoint: np.ndarray  # from tilt_setpoint [N, 4] rad
     tilt_setpoint_rate: np.ndarray  # [N, 4] rad/s
     status: dict[str, np.ndarray] = field(default_factory=dict)
+    # The nodes' health (``/diagnostics``: DiagnosticArray CDR bytes, file order); None for a
+    # bag without that topic (an engine's); see ``bag.health``.
+    diagnostics: list[bytes] | None = None
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     skipped: list[Skip] = field(default_factory=list)  # what could not be read (corrupt parts)
     _raw: _RawOdom = field(default_factory=lambda: _RawOdom(rows=[]), repr=False)
@@ -1093,6 +1096,7 @@ class _FlightSink(Sink):
         self.kinds: dict[int, _Kind | None] = {}
         self.used: dict[int, tuple[str, str] | None] = {}
         self.pieces: dict[int, list[Piece]] = {}
+        self.health: list[bytes] = []  # /diagnostics, in file order (copies: blocks are reused)
         self.unsure = False  # a channel had messages before any record declared it
 
     def start(self, scan: Any) -> None:
@@ -1120,6 +1124,8 @@ class _FlightSink(Sink):
         for cid in ids.tolist():
             dec = self._decoder(cid)
             if dec is None:
+                if self.used.get(cid) == (C.DIAGNOSTICS, M.DIAGNOSTIC_ARRAY_T):  # the nodes' health
+                    self.health += [block.data(i) for i in np.flatnonzero(block.cids == cid)]
                 continue
             sel = np.flatnonzero(block.cids == cid) if len(ids) > 1 else slice(None)
             self.pieces[cid] += dec.block(block.u8, block.starts[sel], block.lengths[sel])
@@ -1277,6 +1283,8 @@ def read_flight(path: str | Path, threads: int = _THREADS) -> Flight:
         tilt_rate=rsv[:, 8:12], rotor_cmd=cmd, tilt_setpoint=tsv[:, 0:4],
         tilt_setpoint_rate=tsv[:, 4:8], status=status, metadata=bag.metadata,
         skipped=skipped, _raw=raw,
+        diagnostics=sink.health if any(ch.topic == C.DIAGNOSTICS for ch in bag.channels.values())
+        else None,
     )  # fmt: skip
 
 

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from msgs_schema import contract as C
+from msgs_schema import messages as M
 from msgs_schema.definitions import DEFINITIONS
 
 from .layouts import Columns, Const, Decoder, Piece, Source, assemble
@@ -275,6 +276,9 @@ class BagTables:
     skipped: list[Skip]
     metadata: dict[str, dict[str, str]]
     tables: dict[str, TopicTable] = field(default_factory=dict)
+    # the nodes' health: /diagnostics as CDR bytes in file order (None: not in the bag); its
+    # table has its stamps only (``bag.health`` reads the arrays)
+    diagnostics: list[bytes] | None = None
 
     @property
     def status(self) -> str:
@@ -322,6 +326,7 @@ class _TablesSink(Sink):
         self.known: dict[int, tuple[str, str] | None] = {}
         self.pieces: dict[int, list[Piece]] = {}
         self.times: dict[int, list[np.ndarray]] = {}
+        self.health: list[bytes] = []  # /diagnostics (copies: the blocks are reused)
         self.unsure = False
 
     def start(self, scan: Any) -> None:
@@ -354,6 +359,8 @@ class _TablesSink(Sink):
                 self.times[cid].append(block.log_times[sel])
             if dec is not None:
                 self.pieces[cid] += dec.block(block.u8, block.starts[sel], block.lengths[sel])
+            if self.known.get(cid) == (C.DIAGNOSTICS, M.DIAGNOSTIC_ARRAY_T):  # the nodes' health
+                self.health += [block.data(i) for i in np.flatnonzero(block.cids == cid)]
 
 
 def _table_names(topics: list[str]) -> list[str]:
@@ -384,6 +391,8 @@ def read(path: str | os.PathLike[str]) -> BagTables:
     out = BagTables(path=bag.path, truncated=bag.truncated, skipped=skipped, metadata=bag.metadata)
     for name, cid in zip(_table_names(topics), channels, strict=True):
         out.tables[name] = _table(bag, sink, cid)
+    if C.DIAGNOSTICS in topics:
+        out.diagnostics = sink.health
     for t in out.tables.values():
         if t.undecodable:
             skipped.append(Skip(f"messages on {t.topic}", None, 0,

@@ -149,6 +149,11 @@ def _run_one(args: argparse.Namespace) -> int:
             print(
                 f"note: {s['bag']} is truncated (recording was cut short); read up to its last complete record"
             )
+        if s.get("health") is not None:
+            from ..bag.health import health_lines
+
+            for line in health_lines(s["health"]):
+                print(line)
         for p in s.get("plots", []):
             print(f"wrote {p}")
     sys.stdout.flush()

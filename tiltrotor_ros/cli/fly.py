@@ -112,6 +112,12 @@ class _Progress:
             self.bar.close()
 
 
+def health_lines(health: dict, limit: int = 8) -> list[str]:
+    from ..bag.health import health_lines as lines
+
+    return lines(health, limit)
+
+
 def free_lines(ev: dict) -> list[str]:
     """What a free-running flight's evaluation says of its timing, for people (bag.free_eval)."""
     out = []
@@ -133,6 +139,8 @@ def free_lines(ev: dict) -> list[str]:
         out.append(f"fail-safe episodes: {what}{more}")
     else:
         out.append("fail-safe episodes: none")
+    if ev.get("health") is not None:
+        out += health_lines(ev["health"], limit=4)
     return out
 
 
@@ -179,6 +187,9 @@ def run(args: argparse.Namespace) -> int:
             )
         if result.timing == "free":
             for line in free_lines(ev):
+                print(f"  {line}")
+        elif ev.get("health") is not None:
+            for line in health_lines(ev["health"], limit=4):
                 print(f"  {line}")
         rss = [p["peak_rss_mb"] for p in result.processes.values() if p]
         if rss:
