@@ -257,3 +257,10 @@
     execution_error_pct: 100.0
     # how the graph is clocked: lockstep (each message waited for by stamp, simulated time; the graph's bag equals the engine's) or free (each node on its own loop on the host clock, newest inputs, fail-safes: the deployment mode) (this project)
     timing: "lockstep"
+/tiltrotor/lifecycle_manager:
+  ros__parameters:
+    use_sim_time: false
+    # comma-separated nodes to bring up in this order (each configured, then each activated) and down in reverse (deactivated, then shut down) when the manager stops
+    managed_nodes: "recorder,controller,gait_scheduler,reference_generator,sim_node"
+    # wall time a node is given for its lifecycle services to appear and for each transition (a configure compiles or loads its kernels) [s]
+    transition_timeout_s: 120.0

@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import time
+from pathlib import Path
 
 import pytest
 from lifecycle_msgs.msg import Transition
@@ -17,6 +19,7 @@ from tiltrotor_ros.nodes.common import contract_publisher, contract_subscription
 from .conftest import NS
 
 pytestmark = pytest.mark.graph
+START = ("recorder", "controller", "gait_scheduler", "reference_generator", "sim_node")
 
 
 def _call(peer, node: str, srv, request, timeout: float = 60.0):
@@ -104,3 +107,48 @@ def test_cleanup_releases_and_configure_makes_it_again(start_node, peer):
     assert change(peer, "gait_scheduler", "configure") and change(peer, "gait_scheduler", "activate")
     assert peer.spin_until(lambda: peer.node.count_publishers(topic) == 1)
     assert state(peer, "gait_scheduler") == "active"
+
+
+def test_a_managed_flight_comes_up_in_order_and_records_the_engines_bytes(tmp_path):
+    """``fly(managed=True)``: the nodes start unconfigured; the lifecycle manager configures,
+    then activates them in order, and brings them down in reverse at the end; the bag is the
+    engine's, byte for byte (the contract's topics)."""
+    from tiltrotor_ros.bag.engine_bag import simulate_to_bag
+    from tiltrotor_ros.config import RunConfig
+    from tiltrotor_ros.orchestrate import fly
+
+    from .test_flight import _messages
+
+    cfg = RunConfig(gait="walk", reference="circle", duration_s=1.0)
+    r = fly(cfg, tmp_path / "managed", managed=True)
+    assert r.status == "ok", r.message
+    assert set(r.exit_codes) == {*START, "lifecycle_manager"} and not any(r.exit_codes.values())
+    log = (Path(r.logs) / "lifecycle_manager.log").read_text()
+    assert f"active: {', '.join(START)}" in log and f"down: {', '.join(reversed(START))}" in log
+    simulate_to_bag(cfg, tmp_path / "engine")
+    a, b = _messages(tmp_path / "managed"), _messages(tmp_path / "engine")
+    assert set(a) == set(b) and all(a[t] == b[t] for t in b)
+
+
+def test_a_node_that_fails_configure_ends_the_managed_flight_naming_it(tmp_path, monkeypatch):
+    from tiltrotor_ros.config import RunConfig
+    from tiltrotor_ros.orchestrate import flight
+
+    real = flight.from_run_config
+
+    def bad_gait(*args, **kw):
+        params = real(*args, **kw)
+        params["gait_scheduler"]["gait"] = "nonsense"
+        return params
+
+    monkeypatch.setattr(flight, "from_run_config", bad_gait)
+    pids: list[int] = []
+    r = flight.fly(RunConfig(duration_s=1.0), tmp_path / "bag", managed=True,
+                   on_started=lambda p: pids.extend(c.pid for c in p.values()))  # fmt: skip
+    assert r.status == "failed"
+    assert r.message.startswith("lifecycle_manager died (exit status 1): "), r.message
+    assert "gait_scheduler did not configure" in r.message, r.message
+    assert "configure of gait_scheduler failed: parameter gait='nonsense'" in r.message, r.message
+    for pid in pids:  # nothing left running
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)

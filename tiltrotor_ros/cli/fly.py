@@ -81,6 +81,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="record the vehicle's 3D markers (visualization_msgs/MarkerArray: arms, tilted "
         "rotors, thrusts, the reference) at HZ of simulated time (alone: 25) for Foxglove/RViz",
     )  # fmt: skip
+    ap.add_argument(
+        "--managed", action="store_true",
+        help="start the nodes unconfigured and let a lifecycle manager bring them up in order "
+        "(configure, then activate: recorder, controller, gait scheduler, reference generator, "
+        "plant) and down in reverse at the end, through their lifecycle services",
+    )  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.set_defaults(func=run)
 
@@ -163,7 +169,8 @@ def run(args: argparse.Namespace) -> int:
         result = fly(cfg, bag, domain_id=args.domain_id, progress=progress, overwrite=args.overwrite,
                      watchdog_s=args.watchdog, lookahead=not args.no_pipeline,
                      executor=args.executor, notify=progress.notice, layout=args.layout,
-                     real_time=args.real_time, markers_hz=args.markers)  # fmt: skip
+                     real_time=args.real_time, markers_hz=args.markers,
+                     managed=args.managed)  # fmt: skip
     except FlightError as exc:  # (the API's words for the options are the flags' here)
         raise CliError(str(exc).replace("overwrite=True", "--overwrite")) from None
     finally:

@@ -103,6 +103,8 @@ def _spin_free(nodes: list[Node], plant: Node | None, recorder: Node | None) -> 
     hosted = [getattr(n, "free", n) if n is plant else n for n in loops]
     runner = FreeRunner(executor, hosted)
     if plant is not None:
+        if not plant.wait_active():  # (a managed start: until its manager activates it)
+            return EXIT_OK
         plant.wait_for_peers()
         plant.free.announce()
         runner.run(until=lambda: plant.free.done)

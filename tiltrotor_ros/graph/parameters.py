@@ -176,6 +176,32 @@ class RecorderOptions:
         fields.validate(self)
 
 
+MANAGED_ORDER = ("recorder", "controller", "gait_scheduler", "reference_generator", "sim_node")
+
+
+@dataclass(frozen=True)
+class ManagerOptions:
+    """The lifecycle manager's parameters (``nodes.lifecycle_manager``)."""
+
+    managed_nodes: str = declared(",".join(MANAGED_ORDER), "comma-separated nodes to bring up in this order "
+                                  "(each configured, then each activated) and down in reverse "
+                                  "(deactivated, then shut down) when the manager stops")  # fmt: skip
+    transition_timeout_s: float = declared(120.0, "wall time a node is given for its lifecycle services to "
+                                           "appear and for each transition (a configure compiles or "
+                                           "loads its kernels)", unit="s", gt=0.0)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        fields.validate(self)
+        names = [n.strip() for n in self.managed_nodes.split(",") if n.strip()]
+        parse_peers(",".join(names))
+        if not names or len(set(names)) != len(names):
+            raise ValueError(f"managed_nodes {self.managed_nodes!r}: name each node once")
+
+    @property
+    def order(self) -> tuple[str, ...]:
+        return tuple(n.strip() for n in self.managed_nodes.split(",") if n.strip())
+
+
 _RUN = {leaf.name: leaf for leaf in fields.leaves(RunConfig, exposed_only=True)}
 _VEHICLE = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "vehicle")
 _ACTUATORS = tuple(n for n, leaf in _RUN.items() if leaf.path[0] == "actuators")
@@ -196,6 +222,7 @@ NODES: dict[str, tuple[tuple[str, ...], type | None]] = {
                     "state_timeout_s", "state_lost_s", "reference_timeout_s", "tilt_timeout_s"),
                    ControllerOptions),
     "recorder": (("timing",), RecorderOptions),
+    "lifecycle_manager": ((), ManagerOptions),
 }  # fmt: skip
 
 
@@ -279,6 +306,7 @@ def from_run_config(
         "recorder": RecorderOptions(
             bag=bag, spin=SpinOptions(PIPELINED_BATCH_S, spin.niceness), startup=startup
         ),
+        "lifecycle_manager": ManagerOptions(),
     }
     out = {}
     for node, (names, _) in NODES.items():

@@ -65,13 +65,13 @@ class ManagedNode(LifecycleNode):
             if trigger() != SUCCESS:
                 raise self._failure or NodeFailure(f"{label} failed", EXIT_FAILURE)
 
-    def wait_configured(self) -> bool:
+    def wait_configured(self, stop: Any = None) -> bool:
         """Serve the lifecycle's services until the node is configured (at once when it
-        autostarted); False when the process is shutting down first."""
+        autostarted); False when the process is shutting down (or ``stop()``) first."""
         import rclpy
 
         while not self.configured:
-            if not rclpy.ok():
+            if not rclpy.ok() or (stop is not None and stop()):
                 return False
             self.executor.spin_once(timeout_sec=0.1)
         return True

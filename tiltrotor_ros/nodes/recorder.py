@@ -35,6 +35,7 @@ from ..graph.diagnostics import WARN, Finding, KeyValues
 from ..graph.parameters import options_from
 from .common import (
     EXIT_BAD_INPUT,
+    EXIT_OK,
     Batching,
     NodeFailure,
     PlantWatch,
@@ -118,8 +119,8 @@ class Recorder(ManagedNode):
         self.get_logger().info(f"recording {len(C.topics(self.timing))} topics to {self.bag.path}")
 
     def say_ready_once_matched(self) -> None:
-        if any(sub.get_publisher_count() < n for _, sub, n in self.waited):
-            return
+        if not self.active or any(sub.get_publisher_count() < n for _, sub, n in self.waited):
+            return  # (inactive: it would publish nothing; a managed flight activates it first)
         self.ready_timer.cancel()
         self.pub_ready.publish(M.flight_start(0))
 
@@ -205,6 +206,8 @@ class Recorder(ManagedNode):
 
 def _spin(node: Recorder) -> int:
     stop = stop_on_sigterm()  # SIGTERM (also sent when the supervisor dies) finalizes like SIGINT
+    if not node.wait_configured(lambda: bool(stop)):  # (a managed start: until configure)
+        return EXIT_OK
     # Off the lockstep's critical path: wake at most every batch_period_s and take what has
     # arrived (reliable keep-all queues hold it), instead of waking once per message.
     return node.batching.spin(node, done=lambda: bool(stop) or node.done())

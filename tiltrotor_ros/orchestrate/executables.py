@@ -16,6 +16,7 @@ EXECUTABLES = {
     "controller": "tiltrotor_ros.nodes.controller",
     "recorder": "tiltrotor_ros.nodes.recorder",
     "container": "tiltrotor_ros.composition.container",
+    "lifecycle_manager": "tiltrotor_ros.nodes.lifecycle_manager",
 }
 
 

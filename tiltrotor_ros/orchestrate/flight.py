@@ -34,6 +34,7 @@ START_ORDER = ("recorder", "controller", "gait_scheduler", "reference_generator"
 # The plant first; then its peers together; the recorder last, so it keeps all they sent.
 STOP_ORDER = (("sim_node",), ("gait_scheduler", "reference_generator", "controller"), ("recorder",))
 CONTAINER = "container"
+MANAGER = "lifecycle_manager"
 EXIT_INTERRUPTED = 130
 RECORDER_STALL_S = 15.0  # the recorder is given up on after this long without writing
 PLANT_GONE_S = 0.3  # the recorder finalizes this long after the plant's publishers are gone
@@ -208,6 +209,7 @@ def fly(
     layout: str = "process",
     real_time: float = 0.0,
     markers_hz: float = 0.0,
+    managed: bool = False,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
@@ -220,6 +222,8 @@ def fly(
     or ``container`` (all five in one process, ``composition.container``: faster, the same
     bag). ``real_time`` > 0 paces the plant to that multiple of the wall clock (1.0: real time).
     ``markers_hz`` > 0 adds the vehicle's 3D markers (``vehicle_markers``) at that rate.
+    ``managed``: the nodes start unconfigured and a lifecycle manager (``nodes.lifecycle_manager``)
+    brings them up in order through their lifecycle services and down in reverse at the end.
     Raises FlightError for problems before any node starts (bag in the way, no free domain)."""
     if executor is not None and executor not in EXECUTORS:
         raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
@@ -255,6 +259,12 @@ def fly(
     if layout == CONTAINER:
         node_params[CONTAINER] = {"nodes": ",".join(START_ORDER)}
     children = (CONTAINER,) if layout == CONTAINER else START_ORDER
+    if managed:  # started unconfigured; the manager, started last, brings them up
+        for name in START_ORDER:
+            node_params[name]["autostart"] = False
+        children = (*children, MANAGER)
+    else:
+        node_params.pop(MANAGER, None)
     plant_host = CONTAINER if layout == CONTAINER else "sim_node"
     sim: dict[str, Any] = {"t": 0.0, "started": None, "ended": None}
     total = cfg.steps * cfg.dt_ns / 1e9
@@ -290,8 +300,11 @@ def fly(
             if on_started:
                 on_started({n: c.proc for n, c in sup.children.items()})
             failure = _follow(sup, interrupts, plant_host)
+            # (managed: the manager is stopped once the recorder has finished, and brings the
+            # nodes still there down in reverse before they are stopped)
+            down = [[MANAGER]] if managed else []
             if layout == CONTAINER:  # it finishes its recorder itself
-                codes = sup.stop([[CONTAINER]])
+                codes = sup.stop([[CONTAINER], *down])
             else:
                 codes = sup.stop(STOP_ORDER[:1])  # the plant: gone already, unless it failed
                 if not failure:
@@ -300,7 +313,7 @@ def fly(
                     # (reported, stress-ng on both cores: a bag 191 set points and references
                     # short, the peers gone after their 4.5 s wait for acknowledgements).
                     _wait_for_recorder(sup, bag)
-                codes.update(sup.stop(STOP_ORDER[1:]))
+                codes.update(sup.stop([*down, *STOP_ORDER[1:]]))
             sim["ended"] = sim["ended"] or time.monotonic()
             if not failure:
                 failure = "; ".join(f"{n} {sup.children[n].describe_exit()}: "
@@ -363,7 +376,11 @@ def _follow(sup: Supervisor, interrupts: _Interrupts, plant_host: str) -> str:
         # The recorder may finish by itself (exit 0) once the plant is gone.
         for c in sup.ended():
             if c.name != plant_host and not (c.name == "recorder" and c.exit_code == 0):
-                return f"{c.name} died ({c.describe_exit()}): {c.last_problem()}"
+                why = f"{c.name} died ({c.describe_exit()}): {c.last_problem()}"
+                if c.name == MANAGER:  # the node that failed its transition says why
+                    why += "".join(f"; {o.name}: {p}" for o in sup.children.values()
+                                   if o is not c and "[ERROR]" in (p := o.last_problem()))  # fmt: skip
+                return why
         time.sleep(0.05)
 
 
