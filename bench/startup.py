@@ -84,11 +84,11 @@ def _alive(pids: list[int]) -> list[int]:
 
 def series(layout: str, args: argparse.Namespace) -> dict:
     cfg = RunConfig(gait=args.gait, reference=args.reference, duration_s=args.duration,
-                    sup_start_s=0.0)  # fmt: skip
+                    sup_start_s=0.0, timing=args.timing)  # fmt: skip
     failures: list[str] = []
     walls: list[float] = []
     starts: list[float] = []
-    extra = {"timing": args.timing} if args.timing != "lockstep" else {}
+    extra = {"managed": True} if args.managed else {}
     pids: list[int] = []
     domains: set[int] = set()
     temp_before = _tiltrotor_temp()
@@ -149,6 +149,9 @@ def main() -> int:
     ap.add_argument("--reference", default="line")
     ap.add_argument("--timing", default="lockstep")
     ap.add_argument("--stress", action="store_true", help="load every core during the series")
+    ap.add_argument("--managed", action="store_true",
+                    help="lifecycle-managed flights (fly --managed: a lifecycle manager brings the "
+                    "nodes up and down)")  # fmt: skip
     ap.add_argument("--keep-failed", metavar="DIR", default="",
                     help="move the bags (and log folders) of failed flights into DIR")  # fmt: skip
     ap.add_argument("--json", action="store_true")
@@ -167,6 +170,7 @@ def main() -> int:
         "flights_per_layout": args.flights,
         "duration_s": args.duration,
         "timing": args.timing,
+        "managed": args.managed,
         "cores": cores(),
         "stress": load.kind if load else "none",
         "wall_s": round(time.monotonic() - started, 1),
@@ -175,7 +179,8 @@ def main() -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"{args.flights} flights of {args.duration:g} s per layout, {args.timing}, "
+    print(f"{args.flights} flights of {args.duration:g} s per layout, {args.timing}"
+          f"{', managed' if args.managed else ''}, "
           f"stress: {out['stress']}, {out['cores']} cores, {out['wall_s']} s in all")  # fmt: skip
     for r in results:
         print(f"  {r['layout']:10s} failures {r['failures']}/{r['flights']}; flight wall p50 "
