@@ -103,6 +103,7 @@ class SimNode(ManagedNode):
         self.monitor = Monitor(self, "sim_node", p, self.cfg.timing)  # before any endpoint
         self.monitor.health.probes.append(self.probe)
         self.flown = 0  # steps integrated (lockstep)
+        self.longest_wait = 0.0  # [s] for a step's inputs since the last health report
         self.vehicle = self.cfg.vehicle.kernel
         self.actuators = self.cfg.actuators.kernel
         self.method = integrator_code(self.cfg.integrator)
@@ -241,7 +242,9 @@ class SimNode(ManagedNode):
         self.publish_observation(0, obs)
         for k in range(self.steps):
             stamp = stamp_of_step(k, self.step_ns)
+            waited = time.monotonic()
             got = self.wait_for(stamp)
+            self.longest_wait = max(self.longest_wait, time.monotonic() - waited)
             self.monitor.at(stamp)
             self.monitor.health.step.begin()
             try:
@@ -294,7 +297,14 @@ class SimNode(ManagedNode):
         cycles that applied a stale one (free: COMMAND_LOST is an ERROR, stale cycles in this
         report's window a WARN)."""
         if self.timing != "free":
-            return [("steps flown", str(self.flown)), ("of steps", str(self.steps))], []
+            # the watchdog's state: the longest wait for a step's inputs since the last report
+            limit = self.options.watchdog_timeout_s
+            wait, self.longest_wait = self.longest_wait, 0.0
+            found = ([Finding(WARN, f"waited {wait:.2f} s for a step's inputs (watchdog at "
+                              f"{limit:g} s)")] if wait > limit / 2 else [])  # fmt: skip
+            return [("steps flown", str(self.flown)), ("of steps", str(self.steps)),
+                    ("watchdog timeout [s]", f"{limit:g}"),
+                    ("longest wait for a step's inputs [ms]", f"{wait * 1e3:.3f}")], found  # fmt: skip
         f = self.free
         stale = f.stale_cycles - getattr(self, "_stale_reported", 0)
         self._stale_reported = f.stale_cycles
