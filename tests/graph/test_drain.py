@@ -102,3 +102,25 @@ def test_fly_stops_the_peers_only_once_the_recorder_has_finished(tmp_path, monke
                            "reference_generator"}  # fmt: skip
     for peer in ("controller", "gait_scheduler", "reference_generator"):
         assert exited[peer] > exited["recorder"], (peer, exited)
+
+
+def test_the_nodes_health_alone_is_no_flight_to_the_recorder(tmp_path, start_node, peer):
+    """Reported (the free-running tutorial under ros2 run, a slow plant start): the peers'
+    /diagnostics, arriving from before the flight, were counted as the flight's messages; with
+    no plant on the graph after drain_s the recorder took the flight for over and closed its bag
+    before the plant began."""
+    import signal
+
+    from msgs_schema.contract import DIAGNOSTICS
+
+    rec = start_node("recorder", bag=str(tmp_path / "bag"), timing="free", drain_s=1.0,
+                     plant_gone_s=0.5)  # fmt: skip
+    health = contract_publisher(peer.node, DIAGNOSTICS, "free")
+    _wait_matched(peer, health)
+    end = time.monotonic() + 3.0  # three drain_s of health reports and nothing else
+    while time.monotonic() < end:
+        health.publish(M.diagnostic_array(time.time_ns(), [(0, f"{NS}/controller", "ok", "", [])]))
+        peer.spin_until(lambda: False, 0.1)
+    assert rec.poll() is None, "the recorder ended without a flight: " + rec.stderr.read().decode()[-2000:]
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=60) == 0

@@ -69,7 +69,8 @@ class Recorder(ManagedNode):
         self.batching = Batching(p)
         self.watch = PlantWatch(self, period_s=0.0)
         self.last_message = time.monotonic()
-        self.counts: dict[str, int] = {}
+        self.counts: dict[str, int] = {}  # the flight's messages per topic (not the health's)
+        self.health_messages = 0
         meta = {"run_config": o.run_config} if o.run_config else {}
         self.timing = str(p["timing"])
         try:
@@ -144,9 +145,11 @@ class Recorder(ManagedNode):
             received = int(info.get("received_timestamp") or time.time_ns())
             sent = int(info.get("source_timestamp") or stamp)
             self.bag.write(topic, stamp, bytes(data), log_time=received, publish_time=sent)
+        if topic == C.DIAGNOSTICS:  # the nodes' health goes on between flights: not the flight's
+            self.health_messages += 1  # (reported: counted as the flight's, a free-running
+            return  # recorder took it for a flight whose plant never showed, and ended at once)
         self.counts[topic] = self.counts.get(topic, 0) + 1
-        if topic != C.DIAGNOSTICS:  # (the peers' health goes on between flights: not the flight's)
-            self.last_message = time.monotonic()
+        self.last_message = time.monotonic()
         # (The plant is "seen" only on the graph: a message can arrive before this node's graph
         # cache lists the plant's writer, and a plant not listed yet is not a plant gone.)
 
@@ -181,7 +184,8 @@ class Recorder(ManagedNode):
     def probe(self) -> tuple[KeyValues, list[Finding]]:
         """For its health report: the messages recorded and (free) what the middleware said it
         lost (a WARN when it grew)."""
-        values = [("bag", str(self.bag.path)), ("bag messages", str(sum(self.counts.values())))]
+        values = [("bag", str(self.bag.path)),
+                  ("bag messages", str(sum(self.counts.values()) + self.health_messages))]  # fmt: skip
         lost = sum(self.lost.values())
         new, self._lost_reported = lost - getattr(self, "_lost_reported", 0), lost
         found = [Finding(WARN, f"{new} messages lost by the middleware")] if new else []
