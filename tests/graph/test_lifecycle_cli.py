@@ -32,7 +32,7 @@ from .test_free import (
 
 pytestmark = [pytest.mark.graph, pytest.mark.serial]
 GAIT = f"{NS}/gait_scheduler"
-FLIGHT_S = 25.0  # room for four ros2 commands (seconds each on a loaded host) within the flight
+FLIGHT_S = 40.0  # room for three ros2 commands (up to 10 s each on a loaded host) in the flight
 
 
 @pytest.fixture(autouse=True)
@@ -49,9 +49,16 @@ def ros2() -> str:
     return cli
 
 
-def lifecycle(ros2: str, domain: int, *args: str) -> str:
-    r = subprocess.run([ros2, "lifecycle", *args], env=child_env(domain, "free"), capture_output=True,
-                       text=True, timeout=180)  # fmt: skip
+def lifecycle(ros2: str, domain: int, verb: str, *args: str, timeout: float = 180.0) -> str:
+    """``ros2 lifecycle VERB ...``, asked again while the node is not discovered yet (no daemon:
+    each call discovers the graph anew; seen in CI: "Node not found" on a loaded host)."""
+    end = time.monotonic() + timeout
+    while True:
+        r = subprocess.run([ros2, "lifecycle", verb, "--no-daemon", "--spin-time", "3", *args],
+                           env=child_env(domain, "free"), capture_output=True, text=True,
+                           timeout=timeout)  # fmt: skip
+        if r.returncode == 0 or "Node not found" not in r.stderr or time.monotonic() > end:
+            break
     assert r.returncode == 0, r.stderr
     return r.stdout
 

@@ -170,7 +170,7 @@ def test_ros2_param_get_reads_a_running_nodes_parameters(graph: Graph):
 def test_ros2_lifecycle_get_says_each_node_is_active(graph: Graph):
     """Every node is a lifecycle node (autostarted: configured and active)."""
     for kind in SERVING:
-        out = graph.until(["lifecycle", "get", f"{NS}/{kind}"], lambda o: "active" in o)
+        out = graph.until(["lifecycle", "get", f"{NS}/{kind}", *LIST], lambda o: "active" in o)
         assert out.split()[0] == "active", (kind, out)
 
 
