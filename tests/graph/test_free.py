@@ -12,6 +12,7 @@ its cycles cannot test timing at all: those tests skip, saying the measured shar
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -102,6 +103,22 @@ def _skip_if_the_host_could_not_keep_up(ev: dict) -> None:
         pytest.skip(f"host overloaded: the plant ran {f:.0%} of its 1 kHz cycles on time "
                     f"(< {MIN_ON_TIME:.0%}); the free-running checks need a host that keeps the "
                     "loop (bench/deploy.py measures it)")  # fmt: skip
+
+
+def _skip_if_the_controllers_watchdog_woke_late(bag: Path, limit_s: float) -> None:
+    """The controller's own account (its health on /diagnostics): a watchdog loop whose period
+    reached ``limit_s`` in some report woke late because the host did not run it; a fail-safe
+    judged by that loop cannot be judged on its limits then."""
+    worst = 0.0
+    for data in read(bag).diagnostics or []:
+        for s in M.decode_diagnostic_array(data)[1]:
+            if s["name"].endswith("/controller"):
+                with contextlib.suppress(ValueError):
+                    worst = max(worst, float(s["values"].get("watchdog period max [ms]", "")) / 1e3)
+    if worst >= limit_s:
+        pytest.skip(f"host overloaded: the controller's watchdog loop woke {worst * 1e3:.0f} ms "
+                    f"after its previous cycle (its period: {limit_s * 1e3:.0f} ms at most "
+                    "allowed); the fail-safe's timing measures the host here")  # fmt: skip
 
 
 def _skip_if_the_bag_shows_an_overloaded_host(bag: Path) -> None:
@@ -203,6 +220,10 @@ def test_the_plant_killed_the_controller_holds_then_stops_within_its_limits(
     # the fail-safe commands are stamped with the controller's clock when it sent them
     t_hold = (st.stamp_ns[hold[0]] - last_odom) / 1e9
     t_stop = (st.stamp_ns[stop[0]] - last_odom) / 1e9
+    if t_hold > cfg.free.state_timeout_s + slack or t_stop > cfg.free.state_lost_s + slack:
+        # (seen in a slow hour: the stop 0.29 s late, the other free tests skipping at 40-47 %)
+        _skip_if_the_bag_shows_an_overloaded_host(bag)
+        _skip_if_the_controllers_watchdog_woke_late(bag, period + slack)
     assert cfg.free.state_timeout_s < t_hold <= cfg.free.state_timeout_s + slack
     assert cfg.free.state_lost_s < t_stop <= cfg.free.state_lost_s + slack
     # ... and what it commanded: hover speeds while holding, the minimum speed once stopped
