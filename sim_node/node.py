@@ -91,8 +91,6 @@ class Pacing:
 
 
 class SimNode(ManagedNode):
-    KIND = "sim_node"
-
     def __init__(self) -> None:
         super().__init__("sim_node")
 
@@ -306,8 +304,7 @@ class SimNode(ManagedNode):
                     ("watchdog timeout [s]", f"{limit:g}"),
                     ("longest wait for a step's inputs [ms]", f"{wait * 1e3:.3f}")], found  # fmt: skip
         f = self.free
-        stale = f.stale_cycles - getattr(self, "_stale_reported", 0)
-        self._stale_reported = f.stale_cycles
+        stale = self.monitor.health.new_since_report("stale", f.stale_cycles)
         found = [Finding(ERROR, "command lost (none for "
                          f"{f.ft.command_timeout_s:g} s)")] if f.watch.lost else []  # fmt: skip
         if stale:

@@ -27,6 +27,7 @@ from tiltrotor_ros.graph.parameters import params_yaml, values
 from tiltrotor_ros.orchestrate.domains import DomainLease
 from tiltrotor_ros.orchestrate.flight import child_env
 
+from ..procs import alive, child_of
 from ..ros2cli import NO_ROS2, ros2_cli
 from .conftest import NS, Lines
 
@@ -49,14 +50,7 @@ class Ros2Run:
 
     def node_pid(self) -> int | None:
         """The node: the wrapper's child."""
-        for d in Path("/proc").iterdir():
-            if d.name.isdigit():
-                try:
-                    if int((d / "stat").read_text().rsplit(")", 1)[-1].split()[1]) == self.proc.pid:
-                        return int(d.name)
-                except OSError:
-                    continue
-        return None
+        return child_of(self.proc.pid)
 
     def stop(self) -> str:
         """SIGTERM to the wrapper, as ``kill $(jobs -p)``; the output once the pipe closed."""
@@ -64,17 +58,9 @@ class Ros2Run:
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
         out = self.out.wait_closed(timeout=120)
-        if node is not None and _alive(node):  # (it did not die with its wrapper)
+        if node is not None and alive(node):  # (it did not die with its wrapper)
             _kill(node)
         return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[-1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def _kill(pid: int) -> None:
@@ -84,7 +70,7 @@ def _kill(pid: int) -> None:
         except ProcessLookupError:
             return
         end = time.monotonic() + 10
-        while _alive(pid) and time.monotonic() < end:
+        while alive(pid) and time.monotonic() < end:
             time.sleep(0.1)
 
 
@@ -217,5 +203,5 @@ def test_killing_the_ros2_runs_stops_every_node(graph: Graph):
         out = r.out.wait_closed(timeout=120)
         # ros2 run itself was killed by the signal (it passes nothing on)
         assert r.proc.wait(timeout=10) == -signal.SIGTERM
-        assert not _alive(nodes[r.kind]), f"{r.kind} outlived its ros2 run: {out[-2000:]}"
+        assert not alive(nodes[r.kind]), f"{r.kind} outlived its ros2 run: {out[-2000:]}"
         assert "[resources]" in out, out[-3000:]  # the node's own shutdown, to its end

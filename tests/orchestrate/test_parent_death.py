@@ -9,12 +9,14 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
 
 from tiltrotor_ros.graph.status import is_ros2_run
+from tiltrotor_ros.orchestrate.supervisor import wait_until
+
+from ..procs import alive, child_of
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl is Linux's")
 
@@ -58,34 +60,6 @@ def test_a_ros2_run_parent_is_told_by_its_command_line(argv: list[str], expected
     assert is_ros2_run(argv) is expected
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[-1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-def _child_of(ppid: int) -> int | None:
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if int((d / "stat").read_text().rsplit(")", 1)[-1].split()[1]) == ppid:
-                    return int(d.name)
-            except OSError:
-                continue
-    return None
-
-
-def _wait_until(cond, timeout: float = 60.0) -> bool:
-    end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > end:
-            return False
-        time.sleep(0.05)
-    return True
-
-
 def test_the_node_of_a_killed_ros2_run_gets_sigterm_and_stops(tmp_path: Path):
     ros2 = tmp_path / "ros2"  # its command line: python .../ros2 run tiltrotor_ros x
     ros2.write_text(WRAPPER)
@@ -95,17 +69,17 @@ def test_the_node_of_a_killed_ros2_run_gets_sigterm_and_stops(tmp_path: Path):
     try:
         assert wrapper.stdout is not None
         assert wrapper.stdout.readline().strip() == "ready"
-        node = _child_of(wrapper.pid)
+        node = child_of(wrapper.pid)
         assert node is not None
         wrapper.send_signal(signal.SIGTERM)  # what `kill $(jobs -p)` does to ros2 run
         assert wrapper.wait(timeout=60) == -signal.SIGTERM  # it passes nothing on
-        died = _wait_until(lambda: not _alive(node))
+        died = wait_until(lambda: not alive(node), 60.0)
         if not died:
             os.kill(node, signal.SIGKILL)
         assert died, "the node outlived its ros2 run"
         assert wrapper.stdout.read() == "stopped on SIGTERM\n"  # its own clean stop
     finally:
-        if node is not None and _alive(node):
+        if node is not None and alive(node):
             os.kill(node, signal.SIGKILL)
         if wrapper.poll() is None:
             wrapper.kill()
@@ -121,11 +95,11 @@ def test_a_node_started_by_a_shell_that_exits_runs_on(tmp_path: Path):
                         capture_output=True, text=True, timeout=60, check=True)  # fmt: skip
     node = int(sh.stdout.strip())
     try:
-        assert _wait_until(lambda: "ready" in log.read_text() or not _alive(node))
-        assert _alive(node), log.read_text()  # its parent, the shell, is long gone
+        assert wait_until(lambda: "ready" in log.read_text() or not alive(node), 60.0)
+        assert alive(node), log.read_text()  # its parent, the shell, is long gone
         os.kill(node, signal.SIGTERM)
-        assert _wait_until(lambda: not _alive(node))
+        assert wait_until(lambda: not alive(node), 60.0)
         assert "stopped on SIGTERM" in log.read_text()
     finally:
-        if _alive(node):
+        if alive(node):
             os.kill(node, signal.SIGKILL)

@@ -137,6 +137,7 @@ class Health:
         self.reports = 0
         self._since = clock()
         self._seen: dict[str, int] = {}  # topic counts at the last report (in/out keys)
+        self._totals: dict[str, int] = {}  # the probes' running totals at the last report
         self._next_ns = 0  # lockstep: the stamp of the next report
 
     @property
@@ -148,6 +149,13 @@ class Health:
 
     def count_out(self, topic: str) -> None:
         self.outputs[topic] = self.outputs.get(topic, 0) + 1
+
+    def new_since_report(self, what: str, total: int) -> int:
+        """How much a running total (``what``: a node's count of skipped values, lost messages,
+        ...) grew since the last report that asked: a finding of this report's window."""
+        new = total - self._totals.get(what, 0)
+        self._totals[what] = total
+        return new
 
     def count_dropped(self, topic: str) -> None:
         """A publication the node did not make because it was inactive."""

@@ -354,9 +354,9 @@ class CountedPublisher:
     def publish(self, msg: Any) -> None:
         m = self._monitor
         if not m.active:  # an inactive node publishes nothing of the contract's
-            m.count_dropped(self._topic)
+            m.health.count_dropped(self._topic)
             return
-        m.count_out(self._topic)
+        m.health.count_out(self._topic)
         self._pub.publish(msg)
 
     def __getattr__(self, name: str) -> Any:
@@ -400,7 +400,7 @@ def contract_subscription(
     def guarded(*args: Any) -> None:
         try:
             if monitor is not None:
-                monitor.count_in(resolved)
+                monitor.health.count_in(resolved)
             callback(*args)
             if clocked:
                 monitor.at(M.stamp_of(args[0]))

@@ -41,8 +41,6 @@ MAX_PENDING = 1000  # stamps waiting for their other messages (the lookahead is 
 
 
 class Controller(ManagedNode):
-    KIND = "controller"
-
     def __init__(self) -> None:
         super().__init__("controller")
 

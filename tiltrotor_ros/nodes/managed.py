@@ -28,11 +28,10 @@ _ENTITIES = ("_publishers", "_subscriptions", "_clients", "_services", "_timers"
 
 
 class ManagedNode(LifecycleNode):
-    """A node of the graph with its lifecycle. Subclasses set ``KIND`` (their parameter set)
-    and implement ``configure`` (what they make), and may implement ``release`` (cleanup) and
-    ``finish`` (the end of the process, configured: flush, wait for acknowledgements)."""
-
-    KIND = ""
+    """A node of the graph with its lifecycle; its parameters are those of its name in
+    ``graph.parameters.NODES``. Subclasses implement ``configure`` (what they make), and may
+    implement ``release`` (cleanup) and ``finish`` (the end of the process, configured: flush,
+    wait for acknowledgements)."""
 
     def __init__(self, name: str) -> None:
         super().__init__(name)
@@ -41,7 +40,7 @@ class ManagedNode(LifecycleNode):
         self.loops: list[Any] = []  # free-running loops (made by configure)
         self._failure: NodeFailure | None = None
         self._made: dict[str, set[int]] = {}
-        self.autostart = bool(declare_parameters(self, self.KIND, only=("autostart",))["autostart"])
+        self.autostart = bool(declare_parameters(self, name, only=("autostart",))["autostart"])
         if self.autostart:
             self.start()
 
@@ -68,28 +67,20 @@ class ManagedNode(LifecycleNode):
     def wait_configured(self, stop: Any = None) -> bool:
         """Serve the lifecycle's services until the node is configured (at once when it
         autostarted); False when the process is shutting down (or ``stop()``) first."""
+        return self._serve_until(lambda: self.configured, stop)
+
+    def wait_active(self) -> bool:
+        """Likewise until the node is active."""
+        return self._serve_until(lambda: self.active)
+
+    def _serve_until(self, done: Any, stop: Any = None) -> bool:
         import rclpy
 
-        while not self.configured:
+        while not done():
             if not rclpy.ok() or (stop is not None and stop()):
                 return False
             self.executor.spin_once(timeout_sec=0.1)
         return True
-
-    def wait_active(self) -> bool:
-        """Likewise until the node is active."""
-        import rclpy
-
-        while not self.active:
-            if not rclpy.ok():
-                return False
-            self.executor.spin_once(timeout_sec=0.1)
-        return True
-
-    @property
-    def state(self) -> str:
-        """The lifecycle state's label: unconfigured, inactive, active, finalized, ..."""
-        return str(self._state_machine.current_state[1])
 
     def _snapshot(self) -> dict[str, set[int]]:
         return {k: {id(e) for e in getattr(self, k)} for k in _ENTITIES}
@@ -118,10 +109,10 @@ class ManagedNode(LifecycleNode):
         try:
             self.configure()
         except Exception as exc:  # a failed transition, not a traceback
-            self._made = {k: {id(e) for e in getattr(self, k)} - before[k] for k in _ENTITIES}
+            self._made = _since(self._snapshot(), before)
             self._destroy_made()
             return self._fail("configure", exc)
-        self._made = {k: {id(e) for e in getattr(self, k)} - before[k] for k in _ENTITIES}
+        self._made = _since(self._snapshot(), before)
         self.configured = True
         self._set_health_state("inactive")
         return SUCCESS
@@ -164,3 +155,8 @@ class ManagedNode(LifecycleNode):
         """The process's end (``run_nodes``): ``finish`` when configured."""
         if self.configured:
             self.finish()
+
+
+def _since(now: dict[str, set[int]], before: dict[str, set[int]]) -> dict[str, set[int]]:
+    """The entities made between two snapshots, per kind."""
+    return {k: now[k] - before[k] for k in now}

@@ -41,17 +41,6 @@ class Monitor:
         self.active = True  # (a managed node sets it with its state)
         node.monitor = self  # type: ignore[attr-defined]
 
-    # -- what contract_publisher / contract_subscription call ----------------------------
-    def count_out(self, topic: str) -> None:
-        self.health.count_out(topic)
-
-    def count_in(self, topic: str) -> None:
-        self.health.count_in(topic)
-
-    def count_dropped(self, topic: str) -> None:
-        """A publication dropped because the node is inactive."""
-        self.health.count_dropped(topic)
-
     def at(self, stamp_ns: int) -> None:
         """Lockstep: the flight is at ``stamp_ns`` (an odometry handled, a step begun): a report
         when that reaches the next one's stamp."""

@@ -50,8 +50,6 @@ from .monitor import Monitor
 
 
 class Recorder(ManagedNode):
-    KIND = "recorder"
-
     def __init__(self) -> None:
         super().__init__("recorder")
 
@@ -187,7 +185,7 @@ class Recorder(ManagedNode):
         values = [("bag", str(self.bag.path)),
                   ("bag messages", str(sum(self.counts.values()) + self.health_messages))]  # fmt: skip
         lost = sum(self.lost.values())
-        new, self._lost_reported = lost - getattr(self, "_lost_reported", 0), lost
+        new = self.monitor.health.new_since_report("lost", lost)
         found = [Finding(WARN, f"{new} messages lost by the middleware")] if new else []
         return [*values, ("messages lost", str(lost))], found
 

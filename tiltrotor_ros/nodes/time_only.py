@@ -41,7 +41,6 @@ class TimeOnlyNode(ManagedNode):
     TOPIC = ""
 
     def __init__(self) -> None:
-        self.KIND = self.NAME
         super().__init__(self.NAME)
 
     def configure(self) -> None:
@@ -107,7 +106,7 @@ class TimeOnlyNode(ManagedNode):
         if self.timing != "free":
             return [], []
         skipped = getattr(self, "skipped", 0)
-        new, self._skipped_reported = skipped - getattr(self, "_skipped_reported", 0), skipped
+        new = self.monitor.health.new_since_report("skipped", skipped)
         found = [Finding(WARN, f"{new} values skipped (their stamps had passed)")] if new else []
         return [("values skipped", str(skipped))], found
 
