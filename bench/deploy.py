@@ -1,7 +1,8 @@
 """Benchmark: the graph free-running on the wall clock (``--timing free``), beside lockstep.
 
     python bench/deploy.py [--duration 30] [--layout process|container|both] [--stress]
-                           [--both-loads] [--json]
+                           [--both-loads] [--stress-load 60] [--realtime-priority N [N ...]]
+                           [--json]
 
 Per layout (and per load: idle, and every core loaded by a stress process with ``--stress`` or
 both with ``--both-loads``), in one run: a free-running flight and the lockstep flight of the same
@@ -26,6 +27,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from startup import Stress, cores
 
+from tiltrotor_ros.config.timing import FreeTiming
 from tiltrotor_ros.core.controller import ControllerConfig
 from tiltrotor_ros.engine import RunConfig, simulate
 from tiltrotor_ros.orchestrate import fly
@@ -42,10 +44,12 @@ def engine_speed() -> float:
     return r.steps / r.wall_time_s
 
 
-def one(layout: str, duration: float, load: str) -> dict:
+def one(layout: str, duration: float, load: str, realtime_priority: int) -> dict:
     cfg = config(duration)
+    free_cfg = dataclasses.replace(cfg, timing="free", free=dataclasses.replace(
+        cfg.free, realtime_priority=realtime_priority))  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
-        free = fly(dataclasses.replace(cfg, timing="free"), Path(tmp) / "free", layout=layout)
+        free = fly(free_cfg, Path(tmp) / "free", layout=layout)
         lock = fly(cfg, Path(tmp) / "lockstep", layout=layout)
     ev = free.evaluation
     e2e = ev.get("end_to_end") or {}
@@ -55,6 +59,8 @@ def one(layout: str, duration: float, load: str) -> dict:
     return {
         "layout": layout,
         "load": load,
+        "realtime_priority": realtime_priority,
+        "free_warnings": free.warnings,
         "free_status": free.status,
         "free_message": free.message,
         "lockstep_status": lock.status,
@@ -81,6 +87,13 @@ def main() -> int:
     ap.add_argument("--layout", choices=(*LAYOUTS, "both"), default="both")
     ap.add_argument("--stress", action="store_true", help="every core loaded (instead of idle)")
     ap.add_argument("--both-loads", action="store_true", help="idle, then loaded")
+    ap.add_argument("--stress-load", type=int, default=60, metavar="PERCENT",
+                    help="the stress process's load on each core (stress-ng --cpu-load; the ROS 2 "
+                         "real-time working group measures under about 60 %%; default 60)")
+    default_rt = FreeTiming().realtime_priority
+    ap.add_argument("--realtime-priority", type=int, default=[default_rt], nargs="+", metavar="N",
+                    help="the free flights' realtime_priority (SCHED_FIFO; 0: the default "
+                         f"scheduler); several: a free flight for each (default {default_rt})")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     layouts = LAYOUTS if args.layout == "both" else (args.layout,)
@@ -89,18 +102,21 @@ def main() -> int:
     rows = []
     speeds = {}
     for load in loads:
-        stress = Stress(cores()) if load == "stress" else None
+        stress = Stress(cores(), args.stress_load) if load == "stress" else None
         if stress:
             stress.__enter__()
         try:
             speeds[load] = round(engine_speed())
             for layout in layouts:
-                rows.append(one(layout, args.duration, load))
-                print(f"  [{layout}, {load}] done", file=sys.stderr, flush=True)
+                for rt in args.realtime_priority:
+                    rows.append(one(layout, args.duration, load, rt))
+                    print(f"  [{layout}, {load}, realtime_priority {rt}] done", file=sys.stderr,
+                          flush=True)  # fmt: skip
         finally:
             if stress:
                 stress.__exit__()
     out = {"duration_s": args.duration, "cores": cores(), "engine_steps_per_s": speeds,
+           "stress_load_percent": args.stress_load if "stress" in loads else None,
            "wall_s": round(time.monotonic() - started, 1), "rows": rows}  # fmt: skip
     if args.json:
         print(json.dumps(out))
@@ -110,7 +126,8 @@ def main() -> int:
     for r in rows:
         e = r["e2e_ms"]
         on = r["plant_on_time_fraction"]
-        print(f"\n{r['layout']}, {r['load']}: free {r['free_status']}, lockstep {r['lockstep_status']}"
+        print(f"\n{r['layout']}, {r['load']}, realtime_priority {r['realtime_priority']}: free "
+              f"{r['free_status']}, lockstep {r['lockstep_status']}"
               + (f" ({r['free_message']})" if r["free_message"] else ""))  # fmt: skip
         print(f"  odom -> applied command: p50 {e['p50_ms']} ms, p99 {e['p99_ms']} ms, max "
               f"{e['max_ms']} ms; late {e['late']}, lost {e['lost']} of {e['n']}")  # fmt: skip
@@ -121,6 +138,8 @@ def main() -> int:
         print(f"  fail-safe trips: {len(r['failsafe_trips'] or [])} {r['failsafe_trips'] or ''}")
         print(f"  per-topic p99 [ms]: {r['topic_p99_ms']}")
         print(f"  lost per topic: {r['topic_lost']}")
+        for w in r["free_warnings"]:
+            print(f"  warning: {w}")
         ratio = r["sup_ratio"]
         print(f"  sup e(t >= 20 s): free {r['sup_error_free_m']} m, lockstep "
               f"{r['sup_error_lockstep_m']} m" + (f" (ratio {ratio:.3f})" if ratio else ""))  # fmt: skip

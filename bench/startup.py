@@ -41,15 +41,17 @@ def cores() -> int:
 class Stress:
     """A CPU hog on every core for the duration of a ``with`` block."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, load: int = 100) -> None:
         self.n = n
+        self.load = load  # percent of each core (stress-ng --cpu-load; the busy loops: 100)
         self.procs: list[subprocess.Popen] = []
         self.kind = ""
 
     def __enter__(self) -> Stress:
         if shutil.which("stress-ng"):
-            self.kind = f"stress-ng --cpu {self.n}"
-            self.procs = [subprocess.Popen(["stress-ng", "--cpu", str(self.n), "--quiet"],
+            self.kind = f"stress-ng --cpu {self.n} --cpu-load {self.load}"
+            self.procs = [subprocess.Popen(["stress-ng", "--cpu", str(self.n), "--cpu-load",
+                                            str(self.load), "--quiet"],
                                            start_new_session=True)]  # fmt: skip
         else:
             self.kind = f"{self.n} python busy loops"
@@ -88,7 +90,7 @@ def series(layout: str, args: argparse.Namespace) -> dict:
     failures: list[str] = []
     walls: list[float] = []
     starts: list[float] = []
-    extra = {"managed": True} if args.managed else {}
+    extra = {"managed": args.managed}
     pids: list[int] = []
     domains: set[int] = set()
     temp_before = _tiltrotor_temp()
@@ -149,9 +151,9 @@ def main() -> int:
     ap.add_argument("--reference", default="line")
     ap.add_argument("--timing", default="lockstep")
     ap.add_argument("--stress", action="store_true", help="load every core during the series")
-    ap.add_argument("--managed", action="store_true",
-                    help="lifecycle-managed flights (fly --managed: a lifecycle manager brings the "
-                    "nodes up and down)")  # fmt: skip
+    ap.add_argument("--managed", action=argparse.BooleanOptionalAction, default=True,
+                    help="lifecycle-managed flights (fly's default: a lifecycle manager brings the "
+                    "nodes up and down); --no-managed: the nodes autostart")  # fmt: skip
     ap.add_argument("--keep-failed", metavar="DIR", default="",
                     help="move the bags (and log folders) of failed flights into DIR")  # fmt: skip
     ap.add_argument("--json", action="store_true")

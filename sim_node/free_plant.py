@@ -61,6 +61,7 @@ class FreePlant:
         self.node = node
         self.cfg = cfg
         self.ft = cfg.free
+        self.realtime_priority = cfg.free.realtime_priority  # (nodes.free.FreeRunner)
         self.pub = pub
         self.markers_every = markers_every
         self.dt_ns = cfg.dt_ns

@@ -340,3 +340,25 @@ def test_subprocess_smoke_of_the_readme_short_examples():
                   "--duration", "40", "--json")  # fmt: skip
     assert out.returncode == 0 and json.loads(out.stdout)["sup_error_m"] > 0
     assert not error_lines(out.stderr)
+
+
+def test_fly_is_lifecycle_managed_unless_told_not_to(monkeypatch, tmp_path):
+    """Issue 25: fly brings the nodes up through their lifecycle services by default (both
+    layouts, both timings); --no-managed lets each node autostart, as under ros2 run."""
+    import tiltrotor_ros.orchestrate as orchestrate
+    from tiltrotor_ros.orchestrate import FlightResult
+
+    seen: list[tuple[bool, str, str]] = []
+
+    def fake_fly(cfg, bag, **kw):
+        seen.append((kw["managed"], kw["layout"], cfg.timing))
+        return FlightResult(status="ok", bag=str(bag), domain_id=7, exit_codes={}, steps=1000,
+                            sim_time_s=1.0, wall_time_s=1.0, rtf=1.0,
+                            evaluation={"steps": 1000, "sup_error_m": None, "sim_time_s": 1.0})  # fmt: skip
+
+    monkeypatch.setattr(orchestrate, "fly", fake_fly)
+    for i, extra in enumerate(([], ["--layout", "container", "--timing", "free"], ["--no-managed"])):
+        rc, _, err = run_main("fly", "--duration", "1", "--bag", str(tmp_path / f"b{i}"), *extra)
+        assert rc == 0, err
+    assert seen == [(True, "process", "lockstep"), (True, "container", "free"),
+                    (False, "process", "lockstep")]  # fmt: skip

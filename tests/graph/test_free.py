@@ -166,6 +166,31 @@ def test_a_free_flight_records_what_arrived_with_latency_losses_and_no_fail_safe
     assert not [e for e in ev["failsafe_episodes"] if e["from_s"] < cfg.duration_s], ev
 
 
+def test_a_managed_free_flight_comes_up_in_order_and_its_recorder_has_the_first_odometry(
+    tmp_path,
+):
+    """fly's default in the process layout, free-running (issue 25): the lifecycle manager
+    configures the unconfigured nodes, activates them in order (the recorder first, the plant,
+    which announces t = 0, last) and brings them down in reverse; no first message is lost (the
+    recorder has the odometry of t = 0) and the flight flies."""
+    cfg = _cfg(2.0)
+    r = fly(cfg, tmp_path / "bag", layout="process")  # managed: the default
+    if r.status != "ok":
+        _skip_if_the_bag_shows_an_overloaded_host(tmp_path / "bag")
+    assert r.status == "ok", r.message
+    _skip_if_the_host_could_not_keep_up(r.evaluation)
+    order = ["recorder", "controller", "gait_scheduler", "reference_generator", "sim_node"]
+    assert set(r.exit_codes) == {*order, "lifecycle_manager"} and not any(r.exit_codes.values())
+    log = (Path(r.logs) / "lifecycle_manager.log").read_text()
+    assert f"active: {', '.join(order)}" in log and f"down: {', '.join(reversed(order))}" in log
+    tables = read(tmp_path / "bag")
+    (t0,) = tables[C.FLIGHT_START].stamp_ns
+    assert tables[C.ODOM].stamp_ns[0] == t0
+    ev = r.evaluation
+    assert ev["timing"] == "free" and ev["steps"] > 0.5 * cfg.steps
+    assert not [e for e in ev["failsafe_episodes"] if e["from_s"] < cfg.duration_s], ev
+
+
 def test_the_controller_killed_mid_flight_the_plant_reports_command_lost_within_its_limit(
     tmp_path, start_node, peer
 ):

@@ -239,6 +239,39 @@ def test_exit_status_1_without_a_hung_teardown_is_the_nodes_own(tmp_path):
     assert codes == {"node": 1} and c.teardown_story() == "" and "teardown" in c.reports
 
 
+@pytest.mark.parametrize("after_resources", [True, False])
+def test_a_crash_on_the_way_out_after_the_teardown_counts_the_nodes_status(
+    tmp_path, after_resources
+):
+    """A signal that ends the process after its teardown has ended (its last report,
+    ``resources``, sent) counts the node's said status, with a warning; one before it is the
+    flight's failure, as always.
+
+    Seen (bench/deploy.py, realtime_priority 50, 60 % stress): a reference generator whose
+    log ends with its resources line died of SIGSEGV in the interpreter's finalization, and its
+    flight, whose bag was complete, was called failed."""
+    prog = textwrap.dedent(f"""
+        import os, signal
+        from tiltrotor_ros.graph import stacks, status
+        stacks.exit_if_stuck(30, 0)
+        if {after_resources}:
+            status.report("resources", cpu_s=0.1, peak_rss_mb=1.0)
+        os.kill(os.getpid(), signal.SIGSEGV)
+    """)
+    with Supervisor(dict(os.environ), tmp_path) as sup:
+        c = sup.start("node", [*CHILD, prog])
+        assert wait_until(lambda: c.returncode is not None, 50)
+        codes = sup.stop([["node"]])
+    assert c.returncode == -signal.SIGSEGV, (c.returncode, c.log_path.read_text())
+    if after_resources:
+        assert codes == {"node": 0}
+        assert c.teardown_story() == (
+            "node: its process ended abnormally on its way out (killed by SIGSEGV), after its work "
+            "and its teardown were done; counted as its own status 0"), c.teardown_story()
+    else:
+        assert codes == {"node": -signal.SIGSEGV} and c.teardown_story() == ""
+
+
 def test_a_node_answers_the_stack_signal_and_says_so_to_its_supervisor(tmp_path):
     """The nodes' main (``run_nodes``) enables the dumps: a report the supervisor relies on."""
     prog = textwrap.dedent("""

@@ -82,10 +82,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "rotors, thrusts, the reference) at HZ of simulated time (alone: 25) for Foxglove/RViz",
     )  # fmt: skip
     ap.add_argument(
-        "--managed", action="store_true",
+        "--managed", action=argparse.BooleanOptionalAction, default=True,
         help="start the nodes unconfigured and let a lifecycle manager bring them up in order "
         "(configure, then activate: recorder, controller, gait scheduler, reference generator, "
-        "plant) and down in reverse at the end, through their lifecycle services",
+        "plant) and down in reverse at the end, through their lifecycle services (the default); "
+        "--no-managed: each node configures and activates itself at start, as under ros2 run",
     )  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.set_defaults(func=run)

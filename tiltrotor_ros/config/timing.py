@@ -51,6 +51,12 @@ class FreeTiming:
     command_timeout_s: float = declared(0.02, "free timing: no new rotor command for this long -> the "
                                         "plant reports 'command lost'", unit="s", gt=0.0,
                                         source="project")  # fmt: skip
+    realtime_priority: int = declared(50, "free timing: run each node's threads on SCHED_FIFO at "
+                                      "this priority while its loops run (1-99; 50 as "
+                                      "ros2_control's controller manager; 0: the default "
+                                      "scheduler); needs CAP_SYS_NICE or an rtprio limit (ulimit "
+                                      "-r), else one warning and the default scheduler",
+                                      ge=0, le=99, source="project")  # fmt: skip
     odom_loss: float = declared(0.0, "free timing, fault injection: the plant drops this fraction of "
                                 "its odometry messages at random (seeded by odom_loss_seed)", ge=0.0,
                                 lt=1.0, source="project")  # fmt: skip

@@ -212,15 +212,15 @@ NODES: dict[str, tuple[tuple[str, ...], type | None]] = {
     # (The plant's reference only draws the reference in its 3D markers.)
     "sim_node": (("duration_s", "integrator", "step_ns", "initial_rotor_speed", "reference", *_VEHICLE,
                   *_ACTUATORS, "timing", "start_lead_s", "command_timeout_s", "odom_loss",
-                  "odom_loss_seed"), PlantOptions),
+                  "odom_loss_seed", "realtime_priority"), PlantOptions),
     "gait_scheduler": (("step_ns", "gait", "gait_file", "period_s", "scale", "timing", "gait_rate_hz",
-                        "set_point_lead_s"), TimeOnlyOptions),
+                        "set_point_lead_s", "realtime_priority"), TimeOnlyOptions),
     "reference_generator": (("step_ns", "reference", "timing", "reference_rate_hz",
-                             "set_point_lead_s"), TimeOnlyOptions),
+                             "set_point_lead_s", "realtime_priority"), TimeOnlyOptions),
     # The controller's vehicle is its model of the plant: RunConfig.controller_vehicle.
     "controller": ((*_CONTROLLER, "step_ns", "initial_rotor_speed", *_VEHICLE, "timing",
-                    "state_timeout_s", "state_lost_s", "reference_timeout_s", "tilt_timeout_s"),
-                   ControllerOptions),
+                    "state_timeout_s", "state_lost_s", "reference_timeout_s", "tilt_timeout_s",
+                    "realtime_priority"), ControllerOptions),
     "recorder": (("timing",), RecorderOptions),
     "lifecycle_manager": ((), ManagerOptions),
 }  # fmt: skip

@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import gc
 import math
 import os
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -68,6 +70,63 @@ def tighten_timer_slack() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0)
 
 
+def freeze_heap() -> None:
+    """Collect once, then move every object alive into the collector's permanent generation
+    (``gc.freeze``), so that no later collection walks them. A node's start-up leaves ~130,000
+    objects (numba, LLVM, rclpy); a full collection of them takes 23-77 ms here (measured at
+    start-up), which during a flight would be 23-77 cycles of a 1 kHz loop lost at once. What the
+    loops allocate afterwards is still collected as usual, in a heap a small fraction of that
+    size."""
+    gc.collect()
+    gc.freeze()
+
+
+def _threads() -> list[int]:
+    try:
+        return [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:  # not Linux
+        return []
+
+
+@contextlib.contextmanager
+def realtime(priority: int, warn: Callable[[str], None]) -> Iterator[bool]:
+    """While the block runs, every thread of the process on ``SCHED_FIFO`` at ``priority``
+    (1-99; 0: unchanged), as ros2_control's controller manager (priority 50) and PX4 run their
+    loops: the loop wakes at its deadline and the middleware's receive threads hand a message
+    over as it arrives, ahead of any ordinary process. (Measured, 30 s flights under a 60 %
+    stress-ng load on both cores, ``bench/deploy.py``: the process layout's plant kept 92.5 % of
+    its cycles on time without, 100 % with; the container's 93.3 % and 99.8 %.) Threads started
+    inside the block
+    inherit it. Afterwards every thread is put back on the policy it had (new ones on the default
+    scheduler): the teardown runs as any process's. Without the right (CAP_SYS_NICE or an
+    rtprio limit) one ``warn`` line and the default scheduler. Yields whether it took effect."""
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        yield False
+        return
+    saved: dict[int, tuple[int, os.sched_param]] = {}
+    applied = True
+    try:
+        for tid in _threads():
+            with contextlib.suppress(ProcessLookupError):  # (a thread that ended meanwhile)
+                saved[tid] = (os.sched_getscheduler(tid), os.sched_getparam(tid))
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as exc:
+        applied = False
+        warn(f"realtime_priority {priority}: SCHED_FIFO refused ({exc.strerror}; it needs "
+             "CAP_SYS_NICE or an rtprio limit, ulimit -r): the loops run on the default scheduler")
+    try:
+        yield applied
+    finally:
+        for tid in _threads():
+            policy, param = saved.get(tid, (os.SCHED_OTHER, os.sched_param(0)))
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(tid, policy, param)
+
+
+def _warn(text: str) -> None:
+    print(f"[WARN] {text}", file=sys.stderr, flush=True)
+
+
 @dataclass
 class Loop:
     """One fixed-rate loop of a node: its clock (None until it starts: a time-only node starts
@@ -98,6 +157,7 @@ class FreeRunner:
 
     executor: Any
     nodes: list[Any]
+    warn: Callable[[str], None] = _warn
     max_wait_s: float = 0.05
     drain_after_s: float = 50e-6  # a drain before a cycle unless messages were taken this recently
     wakeups: int = field(default=0)
@@ -125,7 +185,15 @@ class FreeRunner:
         return due, wait
 
     def run(self, until: Callable[[], bool]) -> None:
+        """The loops until ``until()``, on ``SCHED_FIFO`` when a hosted node asks for it (its
+        ``realtime_priority``; the highest of them)."""
         tighten_timer_slack()
+        freeze_heap()
+        priority = max((int(getattr(n, "realtime_priority", 0)) for n in self.nodes), default=0)
+        with realtime(priority, self.warn):
+            self._run(until)
+
+    def _run(self, until: Callable[[], bool]) -> None:
         self._taken = -math.inf
         while rclpy.ok() and not until():
             due, wait = self._next()

@@ -1,14 +1,16 @@
-"""The lifecycle manager (``tiltrotor fly --managed``): brings the flight's nodes up in order
+"""The lifecycle manager (``tiltrotor fly``'s default, ``--managed``): brings the flight's nodes up in order
 through the standard lifecycle services and down in reverse, as Nav2's lifecycle manager does.
 
 Started last, with the nodes started unconfigured (``autostart:=false``): it waits for each
-node's services, then configures each node in ``managed_nodes`` order (recorder, controller,
-gait scheduler, reference generator, plant), then activates each in the same order, each
-transition given ``transition_timeout_s``; a node that fails one ends the manager with one line
-naming it and the transition (exit status 1; the node's own log says why), and ``fly`` ends the
-flight. Activation loses no first message: a node's first publication of a flight still waits
-for its writers to match the readers the flight has for them (the start-up handshake), and the
-recorder, configured first, says when its readers are matched.
+node's services, then asks every node in ``managed_nodes`` (recorder, controller, gait
+scheduler, reference generator, plant) to configure, all at once (each configures in its own
+process; none publishes before it is active), judging the answers in that order, then activates
+them one after the other in that order, each transition given ``transition_timeout_s``; a node
+that fails one ends the manager with one line naming it and the transition (exit status 1; the
+node's own log says why), and ``fly`` ends the flight. Activation loses no first message: a
+node's first publication of a flight still waits for its writers to match the readers the
+flight has for them (the start-up handshake), and the recorder, active first, says when its
+readers are matched.
 
 Once every node is active it reports ``managed`` to its supervisor and serves until SIGINT or
 SIGTERM; then each node still there is deactivated and shut down, in reverse order, before it
@@ -72,6 +74,26 @@ class LifecycleManager(Node):
                        timeout_s, stop)  # fmt: skip
         return None if r is None else bool(r.success)
 
+    def transitions(self, names: list[str], label: str, timeout_s: float,
+                    stop: Any = None) -> dict[str, bool | None]:
+        """``transition`` of several nodes at once (the requests sent together)."""
+        req = ChangeState.Request(transition=Transition(label=label))
+        futures = {n: self.clients_[n][0].call_async(req) for n in names}
+        self._spin_until(lambda: all(f.done() for f in futures.values()), timeout_s, stop)
+        out: dict[str, bool | None] = {}
+        for n, f in futures.items():
+            if f.done():
+                out[n] = bool(f.result().success)
+            else:
+                self.clients_[n][0].remove_pending_request(f)
+                out[n] = None
+        return out
+
+    def _judge(self, name: str, label: str, ok: bool | None) -> None:
+        if not ok:
+            why = f"no answer within {self.timeout_s:g} s" if ok is None else "it failed"
+            raise NodeFailure(f"{name} did not {label} ({why}; its log says why)", EXIT_FAILURE)
+
     def state(self, name: str, timeout_s: float) -> str | None:
         r = self._call(self.clients_[name][1], GetState.Request(), timeout_s)
         return None if r is None else str(r.current_state.label)
@@ -84,17 +106,21 @@ class LifecycleManager(Node):
                     return
                 raise NodeFailure(f"{name}: no lifecycle service within {self.timeout_s:g} s",
                                   EXIT_WATCHDOG)  # fmt: skip
-        for label in ("configure", "activate"):
-            for name in self.order:
-                if stop():
-                    return
-                ok = self.transition(name, label, self.timeout_s, stop)
-                if stop():
-                    return
-                if not ok:
-                    why = "no answer within " + f"{self.timeout_s:g} s" if ok is None else "it failed"
-                    raise NodeFailure(f"{name} did not {label} ({why}; its log says why)",
-                                      EXIT_FAILURE)  # fmt: skip
+        # Configure: asked of every node at once (each loads its kernels and makes its endpoints
+        # in its own process: the slowest, not the sum, decides; nothing is published yet), the
+        # answers judged in order. Activate: one node after the other, in order.
+        answers = self.transitions(self.order, "configure", self.timeout_s, stop)
+        for name in self.order:
+            if stop():
+                return
+            self._judge(name, "configure", answers[name])
+        for name in self.order:
+            if stop():
+                return
+            ok = self.transition(name, "activate", self.timeout_s, stop)
+            if stop():
+                return
+            self._judge(name, "activate", ok)
         took = time.monotonic() - t0
         self.get_logger().info(f"active: {', '.join(self.order)} ({took:.2f} s)")
         status.report("managed", nodes=list(self.order), up_s=round(took, 3))

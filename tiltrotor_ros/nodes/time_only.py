@@ -66,6 +66,7 @@ class TimeOnlyNode(ManagedNode):
             warn_shared_memory(self)
             self.period_ns = round(1e9 / self.rate_hz(cfg))
             self.lead_ns = round(cfg.free.set_point_lead_s * 1e9)
+            self.realtime_priority = cfg.free.realtime_priority  # (nodes.free.FreeRunner)
             self.end_ns = int(p["steps"]) * cfg.dt_ns  # 0: until the plant is gone
             self.t0_ns: int | None = None
             self.loops = [Loop(self.NAME, self.tick), *self.monitor.loop()]

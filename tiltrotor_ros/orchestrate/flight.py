@@ -209,7 +209,7 @@ def fly(
     layout: str = "process",
     real_time: float = 0.0,
     markers_hz: float = 0.0,
-    managed: bool = False,
+    managed: bool = True,
 ) -> FlightResult:
     """Fly ``cfg`` through the ROS 2 graph and record it to ``bag`` (a rosbag2 directory).
 
@@ -222,8 +222,10 @@ def fly(
     or ``container`` (all five in one process, ``composition.container``: faster, the same
     bag). ``real_time`` > 0 paces the plant to that multiple of the wall clock (1.0: real time).
     ``markers_hz`` > 0 adds the vehicle's 3D markers (``vehicle_markers``) at that rate.
-    ``managed``: the nodes start unconfigured and a lifecycle manager (``nodes.lifecycle_manager``)
-    brings them up in order through their lifecycle services and down in reverse at the end.
+    ``managed`` (the default): the nodes start unconfigured and a lifecycle manager
+    (``nodes.lifecycle_manager``, a process of its own) brings them up in order through their
+    lifecycle services and down in reverse at the end; False: every node configures and activates
+    itself at start (``autostart``), as under ``ros2 run``. The bag is the same either way.
     Raises FlightError for problems before any node starts (bag in the way, no free domain)."""
     if executor is not None and executor not in EXECUTORS:
         raise FlightError(f"executor {executor!r}: must be one of {', '.join(EXECUTORS)}")

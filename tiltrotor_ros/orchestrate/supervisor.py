@@ -59,21 +59,26 @@ class Child:
         """The node's own exit status: the process's, except for a node whose teardown hung
         after its work was done (it said so and its status: report ``teardown``, from
         ``graph.stacks.exit_if_stuck``) and was ended for it, by its own backstop (the process
-        exits 1) or by this supervisor's SIGKILL: then the status it said counts, and
-        ``teardown_story`` says what hung."""
+        exits 1) or by this supervisor's SIGKILL, or whose interpreter crashed on its way out
+        after the teardown had ended (its last report, ``resources``, sent): then the status it
+        said counts, and ``teardown_story`` says what happened."""
         code = self.proc.poll()
         if code is not None and self._reader is not None:
             self._reader.join(timeout=1.0)  # its last reports, read to the end of its pipe
-        if self._teardown_ended_by() in ("backstop", "supervisor"):
+        if self._teardown_ended_by() in ("backstop", "supervisor", "exit"):
             return int(self.reports["teardown"].get("code", code))
         return code
 
     def _teardown_ended_by(self) -> str:
         """Who ended a teardown that hung: 'watchdog' (exit status: the node's), 'backstop'
-        (exit status 1), 'supervisor' (SIGKILL); '' if it ended by itself or never began."""
+        (exit status 1), 'supervisor' (SIGKILL); 'exit' for a signal that ended the process
+        after its teardown (seen: SIGSEGV in the interpreter's finalization, after rclpy's
+        shutdown); '' if it ended by itself or never began."""
         code = self.proc.poll()
         if code is None or "teardown" not in self.reports:
             return ""
+        if code < 0 and "resources" in self.reports and code != -signal.SIGKILL:
+            return "exit"
         how = teardown_ended(self.log_path)
         if (how == "backstop" and code == 1) or how == "watchdog":
             return how
@@ -88,6 +93,10 @@ class Child:
         if not how:
             return ""
         said = self.reports["teardown"]
+        if how == "exit":
+            return (f"{self.name}: its process ended abnormally on its way out ({self.describe_exit()}), "
+                    "after its work and its teardown were done; counted as its own status "
+                    f"{self.exit_code}")  # fmt: skip
         where = main_thread_frames(self.log_path)
         if how == "supervisor":
             ended = f"killed by its supervisor's SIGKILL after {self._stop_steps()}"
