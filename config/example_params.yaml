@@ -67,6 +67,8 @@
     odom_loss: 0.0
     # free timing: seed of the injected odometry loss (this project)
     odom_loss_seed: 0
+    # free timing: run each node's threads on SCHED_FIFO at this priority while its loops run (1-99; 50 as ros2_control's controller manager; 0: the default scheduler); needs CAP_SYS_NICE or an rtprio limit (ulimit -r), else one warning and the default scheduler (this project)
+    realtime_priority: 50
 /tiltrotor/gait_scheduler:
   ros__parameters:
     use_sim_time: false
@@ -110,6 +112,8 @@
     gait_rate_hz: 1000.0
     # free timing: the gait scheduler and the reference generator publish each value up to this long before its stamp, waking every half of it (consumers take the newest value stamped at or before the time they need) [s] (this project)
     set_point_lead_s: 0.01
+    # free timing: run each node's threads on SCHED_FIFO at this priority while its loops run (1-99; 50 as ros2_control's controller manager; 0: the default scheduler); needs CAP_SYS_NICE or an rtprio limit (ulimit -r), else one warning and the default scheduler (this project)
+    realtime_priority: 50
 /tiltrotor/reference_generator:
   ros__parameters:
     use_sim_time: false
@@ -147,6 +151,8 @@
     reference_rate_hz: 1000.0
     # free timing: the gait scheduler and the reference generator publish each value up to this long before its stamp, waking every half of it (consumers take the newest value stamped at or before the time they need) [s] (this project)
     set_point_lead_s: 0.01
+    # free timing: run each node's threads on SCHED_FIFO at this priority while its loops run (1-99; 50 as ros2_control's controller manager; 0: the default scheduler); needs CAP_SYS_NICE or an rtprio limit (ulimit -r), else one warning and the default scheduler (this project)
+    realtime_priority: 50
 /tiltrotor/controller:
   ros__parameters:
     use_sim_time: false
@@ -222,6 +228,8 @@
     reference_timeout_s: 0.1
     # free timing: a tilt set point older than this -> hold it with zero rate [s] (this project)
     tilt_timeout_s: 0.1
+    # free timing: run each node's threads on SCHED_FIFO at this priority while its loops run (1-99; 50 as ros2_control's controller manager; 0: the default scheduler); needs CAP_SYS_NICE or an rtprio limit (ulimit -r), else one warning and the default scheduler (this project)
+    realtime_priority: 50
 /tiltrotor/recorder:
   ros__parameters:
     use_sim_time: false

@@ -31,7 +31,8 @@ def test_container_process_and_engine_record_the_same_bytes(tmp_path):
     b = fly(cfg, tmp_path / "container", layout="container", markers_hz=20.0)
     simulate_to_bag(cfg, tmp_path / "engine", markers_hz=20.0)
     assert a.status == b.status == "ok", (a.message, b.message)
-    assert set(b.processes) == {"container"} and b.processes["container"]["cpu_s"] > 0
+    assert set(b.processes) == {"container", "lifecycle_manager"}
+    assert b.processes["container"]["cpu_s"] > 0
     ma, mb, me = (_messages(tmp_path / n) for n in ("process", "container", "engine"))
     assert set(ma) == set(mb) == set(me) and len(ma) == len(C.ALL_TOPICS) - len(C.MONITOR_TOPICS)
     for topic in ma:

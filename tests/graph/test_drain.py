@@ -82,7 +82,7 @@ def test_fly_stops_the_peers_only_once_the_recorder_has_finished(tmp_path, monke
     procs: dict = {}
 
     def watch() -> None:
-        while len(exited) < 5:
+        while len(exited) < 6:
             for name, p in list(procs.items()):
                 if name not in exited and p.poll() is not None:
                     exited[name] = time.monotonic()
@@ -99,7 +99,7 @@ def test_fly_stops_the_peers_only_once_the_recorder_has_finished(tmp_path, monke
     poller.join(timeout=30)
     assert r.status == "ok", r.message
     assert set(exited) == {"sim_node", "recorder", "controller", "gait_scheduler",
-                           "reference_generator"}  # fmt: skip
+                           "reference_generator", "lifecycle_manager"}  # fmt: skip
     for peer in ("controller", "gait_scheduler", "reference_generator"):
         assert exited[peer] > exited["recorder"], (peer, exited)
 

@@ -120,7 +120,7 @@ def test_the_bag_holds_each_nodes_health_once_per_simulated_second(flight):
 def test_every_node_reports_its_cpu_time_and_peak_memory(flight):
     _, s = flight
     assert set(s["processes"]) == {"sim_node", "gait_scheduler", "reference_generator", "controller",
-                                   "recorder"}  # fmt: skip
+                                   "recorder", "lifecycle_manager"}  # fmt: skip
     for name, p in s["processes"].items():
         assert p is not None, name
         assert 20 < p["peak_rss_mb"] < 1000 and 0 < p["cpu_s"] < 600, (name, p)
@@ -214,7 +214,7 @@ def test_sigint_to_fly_stops_every_child_and_keeps_a_readable_bag(tmp_path):
     children = subprocess.run(
         ["pgrep", "-P", str(p.pid)], capture_output=True, text=True
     ).stdout.split()
-    assert len(children) == 5, children
+    assert len(children) == 6, children  # the five nodes and their lifecycle manager
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=180)
     assert p.returncode == 130, err

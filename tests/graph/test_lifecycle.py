@@ -109,6 +109,30 @@ def test_cleanup_releases_and_configure_makes_it_again(start_node, peer):
     assert state(peer, "gait_scheduler") == "active"
 
 
+def test_a_transition_whose_answer_is_lost_is_read_from_the_nodes_state(start_node, peer):
+    """Reported (the suite, 2026-12-24): in a managed flight the reference generator configured
+    at once, but Fast DDS dropped its answer ("failed to send response (timeout): client will
+    not receive response": the manager's response reader had not matched yet, ros2/ros2#1253)
+    and the flight failed 120 s later, "reference_generator did not configure (no answer)".
+    The manager now asks the node's state while an answer is missing."""
+    from rclpy.task import Future
+
+    from tiltrotor_ros.nodes.lifecycle_manager import Lifecycles
+
+    start_node("gait_scheduler", autostart=False, peers="")
+    nodes = Lifecycles(peer.node, NS, ["gait_scheduler"], timeout_s=60.0)
+    client = nodes.clients_["gait_scheduler"][0]
+    send = client.call_async
+
+    def answer_lost(request):
+        send(request)  # the node gets the request and makes the transition...
+        return Future()  # ...and its answer never comes
+
+    client.call_async = answer_lost
+    assert nodes.up(stop=lambda: False) is not None
+    assert state(peer, "gait_scheduler") == "active"
+
+
 def test_a_managed_flight_comes_up_in_order_and_records_the_engines_bytes(tmp_path):
     """``fly(managed=True)``: the nodes start unconfigured; the lifecycle manager configures,
     then activates them in order, and brings them down in reverse at the end; the bag is the

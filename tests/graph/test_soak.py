@@ -60,7 +60,7 @@ def test_flights_in_a_row_and_three_at_once_leave_nothing_behind(tmp_path, monke
     for t in threads:
         t.join(timeout=300)
     assert results == {0: "ok", 1: "ok", 2: "ok"}
-    assert len(pids) == (IN_A_ROW + 3) * 5
+    assert len(pids) == (IN_A_ROW + 3) * 6  # five nodes and their lifecycle manager per flight
     assert not _children()  # every node was our child: none is left, not even a zombie
     assert not held(domains, by=os.getpid())  # (another run on the machine may lease one since)
     assert _tiltrotor_temp() <= temp_before

@@ -68,6 +68,14 @@ def spin(nodes: list[Node]) -> int:
     by_name = {n.get_name(): n for n in nodes}
     executor = nodes[0].executor
     plant, recorder = by_name.get("sim_node"), by_name.get("recorder")
+    # A managed start: every node waits, unconfigured, for its manager (the shared executor
+    # answers all of them meanwhile). What a node is (its timing, its loops) is made by its
+    # configure, so the way to spin is chosen once they are all active (at once when they
+    # autostarted). Reported: a managed free-running container flew its plant alone, on the
+    # lockstep path (no node had its timing yet), and every command was lost.
+    for n in nodes:
+        if hasattr(n, "wait_active") and not n.wait_active():  # (the host is no managed node)
+            return EXIT_OK
     if any(getattr(n, "timing", "lockstep") == "free" for n in nodes):
         return _spin_free(nodes, plant, recorder)
     code = EXIT_OK
@@ -103,8 +111,6 @@ def _spin_free(nodes: list[Node], plant: Node | None, recorder: Node | None) -> 
     hosted = [getattr(n, "free", n) if n is plant else n for n in loops]
     runner = FreeRunner(executor, hosted)
     if plant is not None:
-        if not plant.wait_active():  # (a managed start: until its manager activates it)
-            return EXIT_OK
         plant.wait_for_peers()
         plant.free.announce()
         runner.run(until=lambda: plant.free.done)

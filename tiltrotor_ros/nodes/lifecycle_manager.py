@@ -39,17 +39,29 @@ from .common import (
 )
 
 DOWN_TIMEOUT_S = 2.0  # per call on the way down (within the supervisor's SIGINT grace)
+POLL_S = 1.0  # while a transition is unanswered, ask the node's state this often
+# The state a transition ends in, when it succeeds.
+GOAL = {"configure": "inactive", "activate": "active", "deactivate": "inactive",
+        "cleanup": "unconfigured", "shutdown": "finalized"}  # fmt: skip
 
 
-class LifecycleManager(Node):
-    def __init__(self) -> None:
-        super().__init__("lifecycle_manager")
-        o = options_from("lifecycle_manager", declare_parameters(self, "lifecycle_manager"))
-        self.order = o.order
-        self.timeout_s = o.transition_timeout_s
-        ns = self.get_namespace().rstrip("/")
-        self.clients_ = {n: (self.create_client(ChangeState, f"{ns}/{n}/change_state"),
-                             self.create_client(GetState, f"{ns}/{n}/get_state"))
+class Lifecycles:
+    """Drives the lifecycle services of the nodes ``names`` (in ``ns``) from ``node``, whose
+    executor is spun while waiting.
+
+    An answer can be lost: Fast DDS drops a service's response when the client's response reader
+    has not yet matched the server's writer 100 ms after the request (ros2/ros2#1253, seen by
+    Nav2's lifecycle manager too; here: a reference generator that configured at once and whose
+    answer never came, the flight failed after 120 s). So while a transition is unanswered, the
+    node's state is asked every ``POLL_S``: a node already in the transition's goal state has
+    made it, its answer lost (said in one warning)."""
+
+    def __init__(self, node: Any, ns: str, names: list[str], timeout_s: float) -> None:
+        self.node = node
+        self.order = list(names)
+        self.timeout_s = timeout_s
+        self.clients_ = {n: (node.create_client(ChangeState, f"{ns}/{n}/change_state"),
+                             node.create_client(GetState, f"{ns}/{n}/get_state"))
                          for n in self.order}  # fmt: skip
 
     def _spin_until(self, done: Any, timeout_s: float, stop: Any = None) -> bool:
@@ -57,37 +69,53 @@ class LifecycleManager(Node):
         while not done():
             if time.monotonic() > end or (stop is not None and stop()):
                 return False
-            self.executor.spin_once(timeout_sec=0.05)
+            self.node.executor.spin_once(timeout_sec=0.05)
         return True
-
-    def _call(self, client: Any, request: Any, timeout_s: float, stop: Any = None) -> Any:
-        future = client.call_async(request)
-        if not self._spin_until(future.done, timeout_s, stop):
-            client.remove_pending_request(future)
-            return None
-        return future.result()
 
     def transition(self, name: str, label: str, timeout_s: float, stop: Any = None) -> bool | None:
         """True: done; False: the node refused or failed it; None: no answer in time (or
         ``stop()`` first)."""
-        r = self._call(self.clients_[name][0], ChangeState.Request(transition=Transition(label=label)),
-                       timeout_s, stop)  # fmt: skip
-        return None if r is None else bool(r.success)
+        return self.transitions([name], label, timeout_s, stop)[name]
 
     def transitions(self, names: list[str], label: str, timeout_s: float,
                     stop: Any = None) -> dict[str, bool | None]:
         """``transition`` of several nodes at once (the requests sent together)."""
         req = ChangeState.Request(transition=Transition(label=label))
-        futures = {n: self.clients_[n][0].call_async(req) for n in names}
-        self._spin_until(lambda: all(f.done() for f in futures.values()), timeout_s, stop)
+        asked = {n: self.clients_[n][0].call_async(req) for n in names}
+        polls: dict[str, Any] = {}
         out: dict[str, bool | None] = {}
-        for n, f in futures.items():
-            if f.done():
-                out[n] = bool(f.result().success)
-            else:
+        lost: list[str] = []
+        end = time.monotonic() + timeout_s
+        next_poll = time.monotonic() + POLL_S
+        while len(out) < len(names) and time.monotonic() < end and not (stop and stop()):
+            for n, f in asked.items():
+                if n not in out and f.done():
+                    out[n] = bool(f.result().success)
+            for n, f in list(polls.items()):
+                if f.done():
+                    del polls[n]
+                    if n not in out and f.result().current_state.label == GOAL[label]:
+                        out[n] = True
+                        lost.append(n)
+            if len(out) == len(names):
+                break
+            if time.monotonic() >= next_poll:
+                for n in names:
+                    if n not in out and n not in polls:
+                        polls[n] = self.clients_[n][1].call_async(GetState.Request())
+                next_poll = time.monotonic() + POLL_S
+            self.node.executor.spin_once(timeout_sec=0.05)
+        for n, f in asked.items():
+            if not f.done():
                 self.clients_[n][0].remove_pending_request(f)
-                out[n] = None
-        return out
+        for n, f in polls.items():
+            if not f.done():
+                self.clients_[n][1].remove_pending_request(f)
+        if lost:
+            self.node.get_logger().warning(
+                f"{label}: {', '.join(lost)} made the transition, but the answer was lost (a Fast "
+                "DDS service race, ros2/ros2#1253); the node's state said so")  # fmt: skip
+        return {n: out.get(n) for n in names}
 
     def _judge(self, name: str, label: str, ok: bool | None) -> None:
         if not ok:
@@ -95,15 +123,20 @@ class LifecycleManager(Node):
             raise NodeFailure(f"{name} did not {label} ({why}; its log says why)", EXIT_FAILURE)
 
     def state(self, name: str, timeout_s: float) -> str | None:
-        r = self._call(self.clients_[name][1], GetState.Request(), timeout_s)
-        return None if r is None else str(r.current_state.label)
+        future = self.clients_[name][1].call_async(GetState.Request())
+        if not self._spin_until(future.done, timeout_s):
+            self.clients_[name][1].remove_pending_request(future)
+            return None
+        return str(future.result().current_state.label)
 
-    def up(self, stop: Any) -> None:
+    def up(self, stop: Any) -> float | None:
+        """Every node configured, then activated, in order; the seconds it took (None: stopped
+        first). Raises NodeFailure naming the node that failed a transition."""
         t0 = time.monotonic()
         for name in self.order:
             if not self._spin_until(self.clients_[name][0].service_is_ready, self.timeout_s, stop):
                 if stop():
-                    return
+                    return None
                 raise NodeFailure(f"{name}: no lifecycle service within {self.timeout_s:g} s",
                                   EXIT_WATCHDOG)  # fmt: skip
         # Configure: asked of every node at once (each loads its kernels and makes its endpoints
@@ -112,18 +145,16 @@ class LifecycleManager(Node):
         answers = self.transitions(self.order, "configure", self.timeout_s, stop)
         for name in self.order:
             if stop():
-                return
+                return None
             self._judge(name, "configure", answers[name])
         for name in self.order:
             if stop():
-                return
+                return None
             ok = self.transition(name, "activate", self.timeout_s, stop)
             if stop():
-                return
+                return None
             self._judge(name, "activate", ok)
-        took = time.monotonic() - t0
-        self.get_logger().info(f"active: {', '.join(self.order)} ({took:.2f} s)")
-        status.report("managed", nodes=list(self.order), up_s=round(took, 3))
+        return time.monotonic() - t0
 
     def down(self) -> None:
         """Each node still there, in reverse order: deactivated (if active), then shut down."""
@@ -136,7 +167,26 @@ class LifecycleManager(Node):
                 st = "inactive"
             if st in ("inactive", "unconfigured"):
                 self.transition(name, "shutdown", DOWN_TIMEOUT_S)
-        self.get_logger().info(f"down: {', '.join(reversed(self.order))}")
+
+
+class LifecycleManager(Node):
+    def __init__(self) -> None:
+        super().__init__("lifecycle_manager")
+        o = options_from("lifecycle_manager", declare_parameters(self, "lifecycle_manager"))
+        self.nodes = Lifecycles(self, self.get_namespace().rstrip("/"), o.order,
+                                o.transition_timeout_s)  # fmt: skip
+
+    def up(self, stop: Any) -> None:
+        took = self.nodes.up(stop)
+        if took is None:
+            return
+        order = self.nodes.order
+        self.get_logger().info(f"active: {', '.join(order)} ({took:.2f} s)")
+        status.report("managed", nodes=list(order), up_s=round(took, 3))
+
+    def down(self) -> None:
+        self.nodes.down()
+        self.get_logger().info(f"down: {', '.join(reversed(self.nodes.order))}")
 
 
 def spin(node: LifecycleManager) -> int:
