@@ -170,8 +170,11 @@ def test_ros2_topic_hz_measures_the_odometry_and_the_plant_dies_with_its_ros2_ru
     try:
         assert plant.out.wait_for("flying", timeout=START_S), plant.out.wait_closed(1)[-3000:]
         assert hz_out.wait_for("window: 50", timeout=240), hz_out.wait_closed(1)[-3000:]
-        # every node's health, a standard message the CLI prints (one per simulated second)
-        health = graph.cli("topic", "echo", "--once", C.DIAGNOSTICS, timeout=240)
+        # every node's health, a standard message the CLI prints (one per simulated second);
+        # asked again while the CLI's discovery has not seen its type yet (seen under load:
+        # "Could not determine the type for the passed topic")
+        health = graph.until(["topic", "echo", "--once", C.DIAGNOSTICS, *LIST],
+                             lambda o: "key: lifecycle state" in o)  # fmt: skip
     finally:
         hz.send_signal(signal.SIGINT)
         text = hz_out.wait_closed(timeout=60)
@@ -181,9 +184,8 @@ def test_ros2_topic_hz_measures_the_odometry_and_the_plant_dies_with_its_ros2_ru
         out = plant.stop()
     rates = [float(m) for m in re.findall(r"average rate: ([0-9.]+)", text)]
     assert rates and all(r > 0 for r in rates), text[-3000:]
-    assert health.returncode == 0, health.stderr
-    assert re.search(rf"name: {NS}/(sim_node|gait_scheduler|reference_generator|controller)", health.stdout)
-    assert "key: lifecycle state" in health.stdout and "value: active" in health.stdout, health.stdout
+    assert re.search(rf"name: {NS}/(sim_node|gait_scheduler|reference_generator|controller)", health)
+    assert "key: lifecycle state" in health and "value: active" in health, health
     assert "flight complete" not in out  # ended by its wrapper's death, not by its length
     assert "[resources]" in out, out[-3000:]  # its clean stop ran to the end (then it exited)
     for r in graph.runs[: len(SERVING)]:

@@ -94,12 +94,12 @@ def realtime(priority: int, warn: Callable[[str], None]) -> Iterator[bool]:
     (1-99; 0: unchanged), as ros2_control's controller manager (priority 50) and PX4 run their
     loops: the loop wakes at its deadline and the middleware's receive threads hand a message
     over as it arrives, ahead of any ordinary process. (Measured, 30 s flights under a 60 %
-    stress-ng load on both cores, ``bench/deploy.py``: the process layout's plant kept 92.5 % of
-    its cycles on time without, 100 % with; the container's 93.3 % and 99.8 %.) Threads started
-    inside the block
-    inherit it. Afterwards every thread is put back on the policy it had (new ones on the default
-    scheduler): the teardown runs as any process's. Without the right (CAP_SYS_NICE or an
-    rtprio limit) one ``warn`` line and the default scheduler. Yields whether it took effect."""
+    stress-ng load on both cores, ``bench/deploy.py``: the process layout's plant kept 93.5 % of
+    its cycles on time without, 100 % with; the container's 95.5 % and 99.75 %.) Threads started
+    inside the block inherit it. Afterwards every thread is put back on the policy it had (new
+    ones on the default scheduler): the teardown runs as any process's. Without the right
+    (CAP_SYS_NICE or an rtprio limit) one ``warn`` line and the default scheduler. Yields whether
+    it took effect."""
     if priority <= 0 or not hasattr(os, "sched_setscheduler"):
         yield False
         return
