@@ -94,13 +94,16 @@ def recorded_timing(path: str | Path) -> str:
 
 
 def _grid_missing(stamps: np.ndarray, period_ns: int, t0: int, end_ns: int) -> int:
-    """Stamps of the grid t0 + k period in [first, last] of the flight that never arrived."""
+    """Stamps of the grid t0 + k period, from the flight's t = 0 (every sender's grid starts
+    there) to the last that arrived, that never arrived. (A flight cut short has no tail to
+    miss. Counting from the first that arrived instead missed a lost first message: seen with
+    the injected odometry loss, which dropped odom(t0).)"""
     on = stamps[(stamps - t0) % period_ns == 0]
     if not len(on):
         return 0
     k = np.unique((on - t0) // period_ns)
     k = k[(k >= 0) & (k * period_ns < end_ns)]
-    return int(k.max() - k.min() + 1 - len(k)) if len(k) else 0
+    return int(k.max() + 1 - len(k)) if len(k) else 0
 
 
 def _episodes(t: np.ndarray, bits: np.ndarray, names: dict[int, str]) -> list[dict[str, Any]]:

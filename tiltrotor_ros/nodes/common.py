@@ -186,6 +186,7 @@ def run_nodes(
         )
         return EXIT_BAD_INPUT
     nodes: list[Node] = []
+    executor: Any = None
     code = EXIT_OK
     try:
         for name, factory in (factories() if callable(factories) else factories).items():
@@ -238,6 +239,13 @@ def run_nodes(
         # GIL held): bounded, with every thread's stack in the log if it does, and the node's
         # code told to its supervisor first (``stacks.exit_if_stuck``).
         cancel = stacks.exit_if_stuck(stacks.TEARDOWN_LIMIT_S, code, "the middleware's teardown")
+        # The executor first, while the context lives: left to the garbage collector, its
+        # __del__ destroys its SIGINT guard condition after rclpy's shutdown and prints a
+        # traceback ("Exception ignored in: Executor.__del__ ... InvalidHandle"; seen 1 in 6
+        # times after a failing callback in the container under load).
+        if executor is not None:
+            with contextlib.suppress(Exception):
+                executor.shutdown(timeout_sec=0)
         for node in reversed(nodes):
             with contextlib.suppress(Exception):  # already destroyed by the spin
                 node.destroy_node()

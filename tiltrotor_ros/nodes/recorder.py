@@ -73,9 +73,14 @@ class Recorder(ManagedNode):
         self.timing = str(p["timing"])
         try:
             # Our MCAP back end (the library's file, byte for byte; a message in a few µs, not
-            # ~15), compressing in this thread so each chunk is on disk as soon as it closes.
+            # ~15). Lockstep: compressing in this thread, so each chunk is on disk as soon as it
+            # closes. Free-running: in a thread of its own (zstd releases the GIL; the bytes are
+            # the same), because a 1 MiB chunk takes ~2 ms to compress, every ~0.4 s of a free
+            # flight, and in the container that thread is every node's: measured, the plant's
+            # loop lost 2-3 cycles each time (28 of 10,000), the worst odom -> command 3-4 ms.
+            threads = 1 if self.timing == "free" else 0
             self.bag = BagWriter.create(o.bag, namespace=self.get_namespace(), chunk_size=o.chunk_size,
-                                        run_metadata=meta, fast=True, compress_threads=0,
+                                        run_metadata=meta, fast=True, compress_threads=threads,
                                         timing=self.timing)  # fmt: skip
         except (BagExistsError, OSError) as exc:
             raise NodeFailure(str(exc), EXIT_BAD_INPUT) from None
