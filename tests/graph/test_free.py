@@ -204,7 +204,9 @@ def test_the_controller_killed_mid_flight_the_plant_reports_command_lost_within_
     cmd = _rows(bag, C.ROTOR_CMD)
     last_cmd = int(cmd.stamp_ns.max())
     bits = ps["status_bits"].astype(np.int64)
-    lost = np.flatnonzero(bits & COMMAND_LOST)
+    # the episode the kill caused: after the last command (a loaded host can also start the
+    # flight without commands for a while, an episode of its own; seen: 0.5 s of them)
+    lost = np.flatnonzero(((bits & COMMAND_LOST) != 0) & (ps.stamp_ns > last_cmd))
     if not len(lost):
         _skip_if_the_bag_shows_an_overloaded_host(bag)  # (seen: 202 of 3000 cycles on time)
     assert len(lost), (
