@@ -194,6 +194,14 @@ class BatchMcapWriter:
             self._write_chunk(_compress(data), meta)
         self._reset_chunk()
 
+    def _write_ready(self) -> None:
+        """The chunks at the head of the queue whose compression has finished, written (in
+        order; the file's bytes do not depend on when). Called with each message, so a writer
+        killed mid-flight loses its open chunk and at most the one being compressed, not one
+        more that waited for the next chunk to close."""
+        while self._queue and self._queue[0][0].done():
+            self._write_chunk(*self._queue.popleft())
+
     def _drain(self) -> None:
         while self._queue:
             self._write_chunk(*self._queue.popleft())
@@ -287,6 +295,8 @@ class BatchMcapWriter:
         self._pieces.append(rec)
         self._chunk_len += len(rec)
         self._chunk_messages += 1
+        if self._queue:  # a chunk compressed in the background since: on disk now
+            self._write_ready()
         if self._chunk_len > self._chunk_size:  # closed after the record that passes the size
             self._finalize_chunk()
 
