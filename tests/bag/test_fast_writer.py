@@ -468,26 +468,35 @@ def test_batch_mcap_writer_writes_what_the_mcap_writer_writes(data):
     assert outs[0] == outs[1] == outs[2]
 
 
-def test_a_chunk_compressed_in_the_background_is_written_with_the_next_message():
+def test_a_chunk_compressed_in_the_background_is_written_with_the_next_message(monkeypatch):
     """The free-running recorder compresses in a thread: a finished chunk is on the stream at
     the next message, not only when the next chunk closes (a recorder killed mid-flight loses
-    its open chunk, not one more); the file is the one compressed in the caller's thread."""
+    its open chunk, not one more); the file is the one compressed in the caller's thread. The
+    compression is held until the test lets it finish."""
+    import threading
+
+    from tiltrotor_ros.bag import fast_writer
+
+    real, go = fast_writer._compress, threading.Event()
+    monkeypatch.setattr(fast_writer, "_compress", lambda data: (go.wait(60), real(data))[1])
     outs = []
     for threads in (1, 0):
+        go.clear() if threads else go.set()
         stream = io.BytesIO()
         w = BatchMcapWriter(stream, chunk_size=1000, threads=threads)
         w.start(profile="ros2", library="test")
         cid = w.register_channel("/t", "cdr", w.register_schema("s", "ros2msg", b"int32 x"), {})
-        for t in range(12):  # 12 x 122 bytes: the chunk closes after the ninth record
+        for t in range(10):  # 122 bytes each: the chunk closes after the ninth
             w.add_message(cid, log_time=t, data=bytes(100), publish_time=t)
         if threads:
-            assert len(w._queue) == 1, "the closed chunk: compressing"
-            w._queue[0][0].result()
             before = len(stream.getvalue())
-            w.add_message(cid, log_time=12, data=bytes(100), publish_time=12)
+            assert len(w._queue) == 1  # the closed chunk, compressing
+            go.set()
+            w._queue[0][0].result()
+            w.add_message(cid, log_time=10, data=bytes(100), publish_time=10)
             assert not w._queue and len(stream.getvalue()) > before + 30  # on the stream now
         else:
-            w.add_message(cid, log_time=12, data=bytes(100), publish_time=12)
+            w.add_message(cid, log_time=10, data=bytes(100), publish_time=10)
         w.finish()
         outs.append(stream.getvalue())
     assert outs[0] == outs[1]

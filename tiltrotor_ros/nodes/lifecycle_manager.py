@@ -1,5 +1,6 @@
-"""The lifecycle manager (``tiltrotor fly``'s default, ``--managed``): brings the flight's nodes up in order
-through the standard lifecycle services and down in reverse, as Nav2's lifecycle manager does.
+"""The lifecycle manager (``tiltrotor fly``'s default, ``--managed``): brings the flight's nodes
+up in order through the standard lifecycle services and down in reverse, as Nav2's lifecycle
+manager does.
 
 Started last, with the nodes started unconfigured (``autostart:=false``): it waits for each
 node's services, then asks every node in ``managed_nodes`` (recorder, controller, gait
