@@ -186,10 +186,9 @@ class BatchMcapWriter:
             if self._pool is None:
                 self._pool = ThreadPoolExecutor(self._threads, thread_name_prefix="mcap-zstd")
             self._queue.append((self._pool.submit(_compress, data), meta))
-            while self._queue and (
-                self._queue[0][0].done() or len(self._queue) > 2 * self._threads
-            ):
+            while len(self._queue) > 2 * self._threads:  # (waits for the oldest)
                 self._write_chunk(*self._queue.popleft())
+            self._write_ready()
         else:
             self._write_chunk(_compress(data), meta)
         self._reset_chunk()

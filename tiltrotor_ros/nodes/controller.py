@@ -89,7 +89,7 @@ class Controller(ManagedNode):
                                     options.startup, "free")  # fmt: skip
         self.free = FreeController(self, cfg, self.publish_free)
         self.loops = self.free.loops + self.monitor.loop()
-        self.realtime_priority = self.free.realtime_priority  # (nodes.free.FreeRunner)
+        self.realtime_priority = cfg.free.realtime_priority  # (nodes.free.FreeRunner)
         self.monitor.health.loops = lambda: [(lp.name, lp.clock) for lp in self.free.loops]
         self.watch = PlantWatch(self, on_gone=self.reset)
         for topic, cb in ((C.ODOM, self.free.on_odom), (C.TILT_SETPOINT, self.free.on_tilt),

@@ -55,7 +55,6 @@ class FreeController:
         self.params = (cfg.controller_vehicle.kernel, cfg.controller.kernel)
         self.dt = cfg.dt_ns / 1e9
         ft = cfg.free
-        self.realtime_priority = ft.realtime_priority
         self.ladder = Ladder(FailsafeLimits(ft.state_timeout_s, ft.state_lost_s,
                                             ft.reference_timeout_s, ft.tilt_timeout_s))  # fmt: skip
         self.omega0 = np.array([s * cfg.initial_rotor_speed for s in SPIN])
